@@ -1,0 +1,106 @@
+"""``gearcad analyze TEMPLATE``: the conjugate analysis as a readable summary, JSON and a plot."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from . import atomic
+from .analysis import ConjugateAnalysis, analyze
+from .conjugate import solve_roots
+from .design import load_design
+from .errors import GearcadError
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("template", help="TOML design template")
+    p.add_argument("--principle", choices=("exact", "approximate"), default="exact",
+                   help="exact (arc-length integration) or approximate (small deformation)")
+    p.add_argument("--theory", choices=("envelope", "kinematic"), default="envelope",
+                   help="form of the meshing equation")
+    p.add_argument("--samples", type=int, default=1001, help="profile samples along s")
+    p.add_argument("--json", metavar="PATH", help="write the analysis as JSON")
+    p.add_argument("--plot", metavar="PATH", help="write the profile/root-diagram PNG")
+    p.add_argument("--derive-offsets", action="store_true",
+                   help="derive lf and Xf so that the profile is exactly G1, and report the change")
+
+
+def theory_agreement(a: ConjugateAnalysis) -> float:
+    """Largest difference of the roots between the envelope and kinematic forms, rad."""
+    other = "kinematic" if a.theory == "envelope" else "envelope"
+    r = solve_roots(a.design, a.profile, np.unique(a.roots.s), a.principle, other,
+                    kin=a.kinematics)
+    if len(r) != len(a.roots):
+        return math.inf
+    return float(np.max(np.abs(np.sort(r.t) - np.sort(a.roots.t))))
+
+
+def summary(a: ConjugateAnalysis, agreement: float | None = None) -> str:
+    d = a.derived()
+    um = 1e3
+    lines = [f"gearcad analyze: {a.design.name}  ({a.principle} principle, {a.theory} theory, "
+             f"{len(np.unique(a.roots.s))} samples)",
+             "units: mm and rad (degrees only where marked)", "",
+             "derived",
+             f"  r_p1 = {d['r_p1']:.5f}   r_m = {d['r_m']:.5f}   base radius = {d['r_base']:.6f}"
+             f"   w0 = {d['w0']:.5f}   ratio = {d['ratio']:.3f}",
+             f"  l1 = {d['l1']:.5f}   l2 = {d['l2']:.5f}   l3 = {d['l3']:.5f}",
+             f"  A = ({d['A'][0]:.5f}, {d['A'][1]:.5f})  B = ({d['B'][0]:.5f}, {d['B'][1]:.5f})"
+             f"  C = ({d['C'][0]:.5f}, {d['C'][1]:.5f})  D = ({d['D'][0]:.5f}, {d['D'][1]:.5f})",
+             f"  tangency residual = {d['tangency_residual']:+.3e}   |BC| - hl = "
+             f"{d['bc_length_residual']:+.3e}"
+             + ("   (offsets derived: lf {:+.3e}, Xf {:+.3e} from the template)".format(
+                 d["g1_report"].get("delta_lf", 0.0), d["g1_report"].get("delta_Xf", 0.0))
+                if d["offsets_derived"] else ""),
+             f"  neutral-length mismatch = {d['neutral_length_mismatch']:+.4e} mm "
+             f"({d['neutral_length_mismatch'] / (2 * math.pi * d['r_m']) * 1e6:+.2f} ppm)"]
+    if agreement is not None:
+        lines.append(f"  envelope vs kinematic roots: max |dt| = {agreement:.2e} rad")
+    lines += ["", "conjugate regions (branch 1 near the major axis; phi1 in rad)",
+              "  br segment  roots  contact  phi1 range (all)       phi1 range (contact)"]
+    for r in a.regions():
+        c = (f"{r['contact_phi1_min']:8.5f} .. {r['contact_phi1_max']:8.5f}"
+             if r["n_contact"] else "      none")
+        lines.append(f"  {r['branch']:>2} {r['segment']:<8} {r['n_roots']:>5}  {r['n_contact']:>7}"
+                     f"  {r['phi1_min']:8.5f} .. {r['phi1_max']:8.5f}   {c}")
+    cs = a.cs
+    lines += ["", "CS flank (S2, right side of tooth space 0): fitted arcs"]
+    for name, fit in (("concave", cs.concave), ("convex", cs.convex)):
+        if fit is None:
+            lines.append(f"  {name:<8} none (no region-2 contact)")
+            continue
+        lines.append(f"  {name:<8} centre ({fit.center[0]:.5f}, {fit.center[1]:.5f})  R = "
+                     f"{fit.radius:.5f}  rms = {fit.rms * um:.3f} um  max = "
+                     f"{fit.max_deviation * um:.3f} um  n = {fit.n_points}  cond = {fit.cond:.0f}"
+                     f"  sigma_R = {fit.sigma_radius * um:.2f} um"
+                     + ("  [ill-conditioned: short arc]" if fit.ill_conditioned else ""))
+    lines += [f"  joint: {cs.gap_kind}" + (f", arcs miss by {cs.gap * um:.3f} um" if cs.gap else ""),
+              f"  root circle R = {cs.root_radius:.5f} (FS tip path {cs.fs_tip_path_radius:.5f})"
+              f"   tip circle R = {cs.tip_radius:.5f} (FS root path {cs.fs_root_path_radius:.5f})"]
+    dev = np.min([p.distance(cs.exact_points) for p in cs.flank_chain()], axis=0)
+    lines.append(f"  exact contact points to the fitted flank: max {dev.max() * um:.3f} um")
+    lines.append(f"time: {a.timings['total'] * 1e3:.0f} ms (roots {a.timings['roots'] * 1e3:.1f} ms,"
+                 f" contact test {a.timings['contact'] * 1e3:.1f} ms)")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    design = load_design(args.template, derive_offsets=True if args.derive_offsets else None)
+    if args.samples < 11 or args.samples > 200000:
+        raise GearcadError(f"--samples = {args.samples}: must lie in [11, 200000]")
+    a = analyze(design, args.principle, args.theory, args.samples)
+    agreement = theory_agreement(a)
+    print(summary(a, agreement))
+    if args.json:
+        data = a.as_dict()
+        data["theory_agreement_rad"] = agreement
+        atomic.write_json(args.json, data)
+        print(f"wrote {args.json}")
+    if args.plot:
+        from .plots import plot_analysis
+
+        plot_analysis(a, args.plot)
+        print(f"wrote {args.plot}")
+    return 0

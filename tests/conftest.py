@@ -1,0 +1,48 @@
+"""Shared fixtures: the reference design and its analyses, computed once per session."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+REFERENCE = ROOT / "templates" / "hd20-i80-reference.toml"
+DATA = Path(__file__).resolve().parent / "data"   # copied from shared/data
+
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+@pytest.fixture(scope="session")
+def reference_path() -> Path:
+    return REFERENCE
+
+
+@pytest.fixture(scope="session")
+def reference_design():
+    from gearcad.design import load_design
+
+    return load_design(REFERENCE)
+
+
+@pytest.fixture(scope="session")
+def exact_analysis(reference_design):
+    from gearcad.analysis import analyze
+
+    return analyze(reference_design, "exact", "envelope", 1001)
+
+
+@pytest.fixture(scope="session")
+def approximate_analysis(reference_design):
+    from gearcad.analysis import analyze
+
+    return analyze(reference_design, "approximate", "envelope", 1001)
+
+
+def load_reference_points(principle: str):
+    """The independent conjugate points (shared/data, copied into tests/data)."""
+    path = DATA / f"reference-conjugate-points-{principle}.csv"
+    lines = [ln for ln in path.read_text().splitlines() if not ln.startswith("#")]
+    return np.genfromtxt(lines, delimiter=",", names=True, dtype=None, encoding="utf-8")
