@@ -49,6 +49,10 @@ class DeformationModel:
     def rho(self, g, d: int = 0):
         return (self.r_base if d == 0 else 0.0) + self.w(g, d)
 
+    def rho_derivatives(self, g):
+        """``(rho, rho', rho'')`` at ``g`` (models may share work between them)."""
+        return self.rho(g), self.rho(g, 1), self.rho(g, 2)
+
     def arc_integrand(self, g):
         """``sqrt(rho^2 + rho'^2)``: the neutral curve's length per radian of polar angle."""
         r = self.rho(g)
@@ -84,6 +88,18 @@ class CosineModel(DeformationModel):
 
     def w_integral(self, g):
         return self.w0 / self.lobes * np.sin(self.lobes * np.asarray(g, dtype=float))
+
+    def rho_derivatives(self, g):
+        n = self.lobes
+        ng = n * np.asarray(g, dtype=float)
+        c = self.w0 * np.cos(ng)
+        return self.r_base + c, -n * self.w0 * np.sin(ng), -n * n * c
+
+    def arc_integrand(self, g):
+        ng = self.lobes * np.asarray(g, dtype=float)
+        r = self.r_base + self.w0 * np.cos(ng)
+        rp = self.lobes * self.w0 * np.sin(ng)
+        return np.sqrt(r * r + rp * rp)
 
 
 @dataclass(frozen=True)

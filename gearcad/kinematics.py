@@ -21,7 +21,7 @@ from numpy.polynomial.legendre import leggauss
 from .deformation import DeformationModel, gauss_legendre, make_model
 from .design import Design
 
-_SHORT_NODES, _SHORT_WEIGHTS = leggauss(6)
+_SHORT_NODES, _SHORT_WEIGHTS = leggauss(5)  # for intervals of a scan cell or less
 
 
 @dataclass(frozen=True)
@@ -135,7 +135,7 @@ class ExactKinematics(Kinematics):
         for a sorted grid make the undeformed position cheaper to evaluate, not less exact."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         md = self.model
-        rho, rho1, rho2 = md.rho(t), md.rho(t, 1), md.rho(t, 2)
+        rho, rho1, rho2 = md.rho_derivatives(t)
         phi = self.F_sorted(t) if increasing and anchor is None and t.size > 1 else self.F(t, anchor)
         big = rho * rho + rho1 * rho1
         gamma = t - self.z1 / self.z2 * phi
