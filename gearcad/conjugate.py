@@ -20,7 +20,10 @@ from .meshing import THEORIES, scan_matrix
 from .profile import SEGMENTS, ToothProfile
 
 DEFAULT_SCAN = 1024        # grid cells over one lobe
-COVER_TOL = 1e-7           # mm: a root covered deeper than this by another tooth position is no contact
+COVER_TOL = 1e-6           # mm: a root covered deeper than this by another tooth position is no
+#                            contact. Shallower covers sit at the ends of contact regions, below
+#                            the scale of meshing clearances (~1 um); each root's cover depth is
+#                            reported, so a stricter reading is one comparison away.
 
 
 @dataclass(frozen=True)
@@ -155,10 +158,13 @@ def max_depth(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
               cells: int = 720, chunk: int = 1024) -> tuple[np.ndarray, np.ndarray]:
     """Deepest penetration of S2 ``points`` into the FS tooth over every pose of one lobe.
 
-    A coarse scan over ``cells`` poses gives a depth at real poses; a point already deeper than
-    ``COVER_TOL`` there is covered. For the others the best cell and the best cell away from it
-    are refined by a golden-section search. Returns ``(depth, t_at_max)``; a depth above zero
-    means some tooth position covers the point.
+    A coarse scan over ``cells`` poses with the cheap horizontal depth finds candidates; a point
+    deeper there than ``COVER_TOL / 0.5`` is covered for sure (the flank normal is within 60
+    degrees of horizontal, so the true depth is at least half the horizontal one). For the
+    others the best cell and the best cell away from it are refined by a golden-section search
+    on the true signed distance. Returns ``(depth, t_at_max)``: the deepest penetration in mm
+    (Euclidean, to the nearest piece of the FS outline, for every point the refinement visits;
+    the horizontal depth for the clearly covered rest) and where it occurs.
     """
     grid = _scan_grid(kin, cells)
     pose = kin.pose(grid)
@@ -174,7 +180,7 @@ def max_depth(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
         rows = np.arange(len(pts))
         best[lo:lo + len(pts)] = d[rows, k1]
         best_t[lo:lo + len(pts)] = grid[k1]
-        open_ = np.flatnonzero(d[rows, k1] <= COVER_TOL)
+        open_ = np.flatnonzero(d[rows, k1] <= 2 * COVER_TOL)
         if open_.size == 0:
             continue
         d_open = d[open_]
@@ -202,7 +208,7 @@ def _golden_max(kin, profile, pts, a, b, g0, iters: int = 28):
         p = kin.pose(t, anchor=anchor)
         c, s = np.cos(p.psi), np.sin(p.psi)
         dx, dy = pts[:, 0] - p.o2[0], pts[:, 1] - p.o2[1]
-        return profile.depth(dx * c - dy * s, dx * s + dy * c)
+        return profile.signed_distance(dx * c - dy * s, dx * s + dy * c)
 
     invphi = (math.sqrt(5) - 1) / 2
     c = b - invphi * (b - a)

@@ -141,6 +141,21 @@ class ToothProfile:
         inside_flank = self.flank_x(y) - np.abs(x)
         return np.minimum(self.y_tip - y, np.maximum(self.y_root - y, inside_flank))
 
+    def signed_distance(self, x, y) -> np.ndarray:
+        """Signed Euclidean distance of S1 points from the FS outline (flanks, tip line, root
+        line to half a pitch), positive inside the material; the sign is that of
+        :meth:`depth`, the size the closed-form distance to the nearest primitive."""
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        shape = np.broadcast(x, y).shape
+        pts = np.column_stack([np.abs(np.broadcast_to(x, shape)).ravel(),
+                               np.broadcast_to(y, shape).ravel()])
+        half_pitch = math.pi * self.module / 2
+        parts = self.flank_chain() + [Line((0.0, self.y_tip), self.A),
+                                      Line(self.D, (half_pitch, self.y_root))]
+        dist = np.min([p.distance(pts) for p in parts], axis=0).reshape(shape)
+        return np.where(self.depth(x, y) > 0, dist, -dist)
+
     def flank_chain(self) -> list:
         """The right flank as exact primitives, tip A to root D."""
         th = self.tooth

@@ -42,9 +42,9 @@ def test_roots_match_independent_points(reference_design, profile, principle):
 
 @pytest.mark.parametrize("principle", ["exact", "approximate"])
 def test_contact_flags_match_independent_points(reference_design, profile, principle):
-    """Flags agree except at a region boundary where the cover is below 1.5 um: there the
-    independent data call a point contact that a tooth position covers by ~1 um (checked
-    against a brute-force polygon test during development); gearcad reports it covered."""
+    """The flags agree one for one. At one region boundary a point the independent data call
+    contact is covered by 0.98 um (confirmed by a brute-force polygon test during
+    development): below COVER_TOL, so contact here too, with its cover depth reported."""
     from gearcad.conjugate import COVER_TOL, max_depth
 
     ref = load_reference_points(principle)
@@ -54,9 +54,9 @@ def test_contact_flags_match_independent_points(reference_design, profile, princ
             zip(ref["s"], ref["branch"], ref["contact"])}
     ours = depth <= COVER_TOL
     theirs = np.array([flag[(round(float(r.s[i]), 9), int(r.branch[i]))] for i in range(len(r))])
-    differ = ours != theirs
-    assert differ.sum() <= 1
-    assert np.all(np.abs(depth[differ]) < 1.5e-6)
+    assert np.array_equal(ours, theirs)
+    # the classification is not marginal: covered roots are covered by 15 um or more
+    assert depth[~ours].min() > 10e-6 and depth[ours].max() < COVER_TOL
 
 
 @pytest.mark.parametrize("principle", ["exact", "approximate"])
