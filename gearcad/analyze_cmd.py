@@ -81,9 +81,32 @@ def summary(a: ConjugateAnalysis, agreement: float | None = None) -> str:
               f"   tip circle R = {cs.tip_radius:.5f} (FS root path {cs.fs_root_path_radius:.5f})"]
     dev = np.min([p.distance(cs.exact_points) for p in cs.flank_chain()], axis=0)
     lines.append(f"  exact contact points to the fitted flank: max {dev.max() * um:.3f} um")
+    from .contact import contact_quantities
+
+    cq = contact_quantities(a)
+    lines += ["", "contact (Hertz line contact, Dowson-Higginson film; [contact] keys)"]
+    for c in cq.summary():
+        lines.append(f"  branch {c['branch']}: p0 max {c['p0_max_MPa']:.0f} MPa, half-width max "
+                     f"{c['a_max_mm'] * 1e3:.1f} um, R min {c['R_min_mm']:.3f} mm, film min "
+                     f"{c['h_min_min_mm'] * 1e3:.3f} um (ratio {c['film_ratio_min']:.2f}), "
+                     f"slide/roll max {c['slide_to_roll_max']:.2f}")
+    lines += [f"  warning: {w}" for w in cq.warnings]
     lines.append(f"time: {a.timings['total'] * 1e3:.0f} ms (roots {a.timings['roots'] * 1e3:.1f} ms,"
                  f" contact test {a.timings['contact'] * 1e3:.1f} ms)")
     return "\n".join(lines)
+
+
+def contact_summary(a: ConjugateAnalysis) -> dict:
+    from .contact import contact_quantities
+
+    cq = contact_quantities(a)
+    return {"per_branch": cq.summary(), "warnings": list(cq.warnings),
+            "points": [{"s": float(cq.s[i]), "branch": int(cq.branch[i]), "R": float(cq.R[i]),
+                        "a": float(cq.a[i]), "p0_MPa": float(cq.p0[i]),
+                        "h_min": float(cq.h_min[i]), "film_ratio": float(cq.film_ratio[i]),
+                        "u_entrain": float(cq.u_entrain[i]), "u_slide": float(cq.u_slide[i])}
+                       for i in range(len(cq.s))],
+            "units": "mm, N, MPa, mm/s"}
 
 
 def run(args) -> int:
@@ -96,6 +119,7 @@ def run(args) -> int:
     if args.json:
         data = a.as_dict()
         data["theory_agreement_rad"] = agreement
+        data["contact_quantities"] = contact_summary(a)
         atomic.write_json(args.json, data)
         print(f"wrote {args.json}")
     if args.plot:

@@ -106,10 +106,10 @@ CORE_SECTIONS: dict[str, dict[str, Key]] = {
 
 
 def _extra_sections() -> dict[str, dict[str, Key]]:
-    """Key tables contributed by other layers (part dimensions, checks)."""
-    from . import part_dims
+    """Key tables contributed by other layers (part dimensions, contact, checks)."""
+    from . import contact, part_dims
 
-    return part_dims.SECTIONS
+    return {**part_dims.SECTIONS, "contact": contact.SECTION}
 
 
 def all_sections() -> dict[str, dict[str, Key]]:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from . import atomic
 from .analysis import analyze
-from .analyze_cmd import summary, theory_agreement
+from .analyze_cmd import contact_summary, summary, theory_agreement
 from .design import load_design
 
 
@@ -43,6 +43,7 @@ def run(args) -> int:
     print(summary(a, agreement))
     data = a.as_dict()
     data["theory_agreement_rad"] = agreement
+    data["contact_quantities"] = contact_summary(a)
     out_dir.mkdir(parents=True, exist_ok=True)
     atomic.write_json(out_dir / "analysis.json", data)
     from .plots import plot_analysis
