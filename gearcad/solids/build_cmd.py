@@ -1,0 +1,210 @@
+"""``gearcad build TEMPLATE``: the solids and their exports into ``out/<name>/``.
+
+Files: ``flexspline.step``, ``circular_spline.step``, ``wave_generator.step``,
+``assembly.step``, ``<part>.stl`` (binary), ``profiles.dxf`` and ``design.json``. Everything is
+written into a temporary folder first and moved into place only when all of it is complete, so
+a failure leaves no file behind (and other files already in the folder are left alone).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import shutil
+import tempfile
+import time
+import tomllib
+from dataclasses import asdict
+from pathlib import Path
+
+from ..atomic import write_json
+from ..errors import BuildError, DesignError
+
+FORMATS = ("step", "stl", "dxf")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("template", metavar="TEMPLATE", help="design template (TOML)")
+    p.add_argument("--out", default="out", metavar="DIR",
+                   help="output root; files go to DIR/<name>/ (default: out)")
+    p.add_argument("--formats", default="step,stl,dxf",
+                   help="comma-separated subset of step,stl,dxf (design.json is always written)")
+    p.add_argument("--stl-tolerance", type=float, default=None, metavar="MM",
+                   help="STL chord error on the tooth flanks, mm (default 1e-5; the rest of "
+                        "each part uses max(1e-3, this))")
+    p.add_argument("--principle", choices=("exact", "approximate"), default="exact",
+                   help="conjugation principle of the CS flank (default: exact)")
+    p.add_argument("--derive-offsets", action="store_true",
+                   help="derive lf and Xf so that the FS profile is exactly G1")
+    p.add_argument("--exact-spline", action="store_true",
+                   help="CS flanks as splines through the exact conjugate points")
+    p.add_argument("--samples", type=int, default=1001, help="flank samples of the analysis")
+
+
+def _formats(text) -> tuple[str, ...]:
+    if isinstance(text, str):
+        items = [t.strip().lower() for t in text.split(",") if t.strip()]
+    else:
+        items = [str(t).lower() for t in text]
+    bad = [t for t in items if t not in FORMATS]
+    if bad:
+        raise DesignError(f"--formats {','.join(items)}: unknown format {bad[0]!r} "
+                          f"(known: {', '.join(FORMATS)})")
+    return tuple(dict.fromkeys(items))
+
+
+def _bbox(shape) -> list:
+    bb = shape.bounding_box()
+    return [[bb.min.X, bb.min.Y, bb.min.Z], [bb.max.X, bb.max.Y, bb.max.Z]]
+
+
+def design_record(design, analysis, dims, parts, checks, files, stl_tol, timings) -> dict:
+    """Everything design.json holds: every input, every derived value, the fitted CS arcs and
+    the arc gap, the resolved part dimensions and what the solids measure."""
+    tooth = asdict(design.tooth)
+    tooth["delta_L_deg"] = math.degrees(design.tooth.delta_L)
+    tooth["hf"] = design.tooth.hf
+    template = None
+    if design.source and Path(design.source).is_file():
+        template = tomllib.loads(Path(design.source).read_text(encoding="utf-8"))
+    cs = analysis.cs
+    solids = {}
+    for name, part in parts.items():
+        solids[name] = {"volume_mm3": part.volume, "bbox_mm": _bbox(part),
+                        "faces": len(part.faces()), "valid": bool(part.is_valid)}
+    fs, csp = parts["flexspline"], parts["circular_spline"]
+    solids["flexspline"].update(z=fs.z, pitch_radius=fs.pitch_radius, root_radius=fs.root_radius,
+                                tip_radius=fs.tip_radius, bore_radius=fs.bore_radius,
+                                neutral_radius=fs.neutral_radius)
+    solids["circular_spline"].update(z=csp.z, pitch_radius=csp.pitch_radius,
+                                     root_radius=csp.root_radius, tip_radius=csp.tip_radius,
+                                     outer_radius=csp.outer_radius,
+                                     flanks="exact spline" if csp.exact_spline else "fitted arcs")
+    cam = parts["wave_generator"].cam
+    solids["wave_generator"].update(cam_major_radius=cam.major_radius,
+                                    cam_minor_radius=cam.minor_radius,
+                                    cam_spline_max_error_mm=cam.spline_error)
+    return {
+        "name": design.name,
+        "units": {"length": "mm", "angle": "rad (keys ending _deg: degrees)"},
+        "inputs": {
+            "template_path": design.source, "template": template,
+            "module": design.module, "z1": design.z1, "z2": design.z2, "model": design.model,
+            "lobes": design.lobes, "w0": design.w0,
+            "preserve_neutral_length": design.preserve_neutral_length, "tooth": tooth,
+            "g1_tolerance": design.g1_tolerance, "root_clearance": design.root_clearance,
+            "cs_tip_radius": design.cs_tip_radius, "max_arc_gap": design.max_arc_gap,
+            "offsets_derived": design.offsets_derived, "parts": design.parts,
+            "principle": analysis.principle, "theory": analysis.theory,
+        },
+        "derived": analysis.derived(),
+        "cs_flank": cs.as_dict(),
+        "arc_gap_mm": cs.gap, "arc_gap_kind": cs.gap_kind,
+        "part_dims": dims.as_dict(),
+        "outline_checks": checks,
+        "solids": solids,
+        "stl": {"flank_tolerance_mm": stl_tol[0], "body_tolerance_mm": stl_tol[1],
+                "angular_tolerance_rad": stl_tol[2]},
+        "files": sorted(files),
+        "timings_s": timings,
+    }
+
+
+def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
+              progress=print) -> dict:
+    """Build the three parts and write the requested exports into ``out_dir`` (the design's
+    folder, e.g. ``out/<name>``; files land directly in it). Returns {file kind: Path}.
+
+    All files are written into a temporary folder beside ``out_dir`` and moved in only when
+    every one of them is complete; on any error nothing is left behind. Raises DesignError for
+    bad part dimensions and BuildError for kernel failures (one line each)."""
+    from . import export as E
+    from .dims import part_dims
+    from .parts import build_parts
+
+    say = progress or (lambda *_: None)
+    formats = _formats(formats)
+    fine = E.STL_FLANK_TOLERANCE if stl_tolerance is None else float(stl_tolerance)
+    if not fine > 0:
+        raise DesignError(f"--stl-tolerance {stl_tolerance}: must be > 0")
+    coarse = max(E.STL_BODY_TOLERANCE, fine)
+    timings = {}
+    t0 = time.perf_counter()
+    dims = part_dims(design, analysis)
+    say(f"building {design.name}: FS {design.z1} teeth, CS {design.z2} teeth")
+    parts = build_parts(analysis, dims, say)
+    timings["solids"] = time.perf_counter() - t0
+    checks = {"flexspline": parts["flexspline"].outline_check.as_dict(),
+              "circular_spline": parts["circular_spline"].outline_check.as_dict()}
+    out_dir = Path(out_dir)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.build.", suffix=".tmp",
+                                dir=out_dir.parent))
+    written: dict[str, Path] = {}
+    try:
+        if "step" in formats:
+            t = time.perf_counter()
+            for name in ("flexspline", "circular_spline", "wave_generator"):
+                E.export_step(parts[name], tmp / f"{name}.step")
+                written[f"{name}.step"] = out_dir / f"{name}.step"
+            E.export_step(E.assembly(parts), tmp / "assembly.step")
+            written["assembly.step"] = out_dir / "assembly.step"
+            timings["step"] = time.perf_counter() - t
+            say(f"  STEP: 3 parts + assembly, {timings['step']:.2f} s")
+        if "stl" in formats:
+            t = time.perf_counter()
+            bands = {"flexspline": (dims.flexspline.r_root - 1e-6, dims.flexspline.r_tip + 1e-6),
+                     "circular_spline": (dims.circular_spline.r_tip - 1e-6,
+                                         dims.circular_spline.r_root + 1e-6),
+                     "wave_generator": None}
+            for name, band in bands.items():
+                E.export_stl(parts[name], tmp / f"{name}.stl", band, fine, coarse)
+                written[f"{name}.stl"] = out_dir / f"{name}.stl"
+            timings["stl"] = time.perf_counter() - t
+            say(f"  STL: flank tolerance {fine:g} mm, body {coarse:g} mm, "
+                f"{timings['stl']:.2f} s")
+        if "dxf" in formats:
+            t = time.perf_counter()
+            E.export_dxf(analysis, tmp / "profiles.dxf")
+            written["profiles.dxf"] = out_dir / "profiles.dxf"
+            timings["dxf"] = time.perf_counter() - t
+            say(f"  DXF: FS and CS outlines, {timings['dxf']:.2f} s")
+        written["design.json"] = out_dir / "design.json"
+        timings["total"] = time.perf_counter() - t0
+        rec = design_record(design, analysis, dims, parts, checks, written,
+                            (fine, coarse, E.STL_ANGULAR_TOLERANCE), timings)
+        write_json(tmp / "design.json", rec)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        for name, final in written.items():
+            os.replace(tmp / name, final)
+    except KeyboardInterrupt:
+        raise
+    except (DesignError, BuildError):
+        raise
+    except Exception as exc:  # kernel/IO failure while exporting: one line, no traceback
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise BuildError(f"{design.name}: export failed ({msg})") from None
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    say(f"wrote {len(written)} files to {out_dir} in {time.perf_counter() - t0:.2f} s")
+    return written
+
+
+def run(args) -> int:
+    from ..analysis import analyze
+    from ..design import load_design
+
+    t = time.perf_counter()
+    formats = _formats(args.formats)
+    design = load_design(args.template, derive_offsets=True if args.derive_offsets else None)
+    if args.exact_spline:
+        parts = {k: dict(v) for k, v in design.parts.items()}
+        parts.setdefault("circular_spline", {})["exact_spline"] = True
+        from dataclasses import replace
+        design = replace(design, parts=parts)
+    analysis = analyze(design, principle=args.principle, samples=args.samples)
+    print(f"analysis ({args.principle}): {time.perf_counter() - t:.2f} s; CS arc gap "
+          f"{analysis.cs.gap * 1e3:.3f} um ({analysis.cs.gap_kind})")
+    build_all(design, analysis, Path(args.out) / design.name, formats, args.stl_tolerance)
+    return 0

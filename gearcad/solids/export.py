@@ -1,0 +1,206 @@
+"""Exports: STEP (per part and the coaxial assembly), binary STL, DXF profiles, design.json.
+
+Every writer goes through :mod:`gearcad.atomic`; :func:`gearcad.solids.build_cmd.build_all`
+additionally writes the whole folder under a temporary name and renames it when complete.
+
+STL tolerance. The fitted CS arcs deviate from the exact conjugate points by about 0.03 um RMS
+and 0.12 um at most (reference design), the FS profile is exact. A chord error well below that
+on the flanks (default 0.01 um = 1e-5 mm) resolves the flank: an arc of radius 0.5 mm then gets
+a segment every 0.7 degrees, about 40 per flank arc. Applied to the whole part it would explode
+the mesh (the FS fillet and wall alone would need about 2 million triangles), so the tessellation
+is two-level: the tooth faces (lateral faces of the toothed extrusion, in the band between the
+root and tip circles) are meshed first with the fine tolerance, then the rest of the part with
+the coarse one (default 1e-3 mm, 1 um: far below any machining tolerance on the wall, hub and
+ring). The shared edges keep the discretisation of the finer face, so the mesh stays
+watertight (tested). Binary STL stores float32: at 34 mm its resolution is 4 nm.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..atomic import atomic_path
+from ..errors import BuildError
+from ..geometry2d import Arc, Line
+
+STL_FLANK_TOLERANCE = 1e-5   # mm, chord error on the tooth faces
+STL_BODY_TOLERANCE = 1e-3    # mm, chord error elsewhere
+STL_ANGULAR_TOLERANCE = 0.1  # rad
+
+
+# ----------------------------------------------------------------------------------------------
+# STEP
+
+
+def export_step(shape, path) -> Path:
+    from build123d import export_step as _export
+
+    with atomic_path(path) as tmp:
+        if not _export(shape, str(tmp), timestamp="2000-01-01T00:00:00"):
+            raise BuildError(f"{Path(path).name}: the STEP writer failed")
+    return Path(path)
+
+
+def assembly(parts: dict):
+    """The three parts placed coaxially as manufactured, with names and colours."""
+    from build123d import Compound
+
+    kids = [parts["flexspline"], parts["circular_spline"], parts["wave_generator"]]
+    return Compound(children=kids, label="harmonic_drive")
+
+
+# ----------------------------------------------------------------------------------------------
+# STL
+
+
+def tooth_faces(shape, r_lo: float, r_hi: float):
+    """Lateral faces of the toothed extrusion: not normal to the axis, and all their vertices
+    between the radii r_lo and r_hi (the band of the teeth)."""
+    from OCP.BRep import BRep_Tool
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+    from OCP.GeomAbs import GeomAbs_Plane
+    from OCP.TopAbs import TopAbs_FACE, TopAbs_VERTEX
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    out = []
+    ex = TopExp_Explorer(shape, TopAbs_FACE)
+    while ex.More():
+        f = TopoDS.Face(ex.Current())
+        ex.Next()
+        s = BRepAdaptor_Surface(f)
+        if s.GetType() == GeomAbs_Plane and abs(s.Plane().Axis().Direction().Z()) > 0.5:
+            continue
+        vx = TopExp_Explorer(f, TopAbs_VERTEX)
+        ok = True
+        while vx.More() and ok:
+            p = BRep_Tool.Pnt_s(TopoDS.Vertex(vx.Current()))
+            ok = r_lo <= math.hypot(p.X(), p.Y()) <= r_hi
+            vx.Next()
+        if ok:
+            out.append(f)
+    return out
+
+
+def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
+         coarse_tol: float = STL_BODY_TOLERANCE, angular: float = STL_ANGULAR_TOLERANCE):
+    """Two-level tessellation in place (see the module docstring)."""
+    from OCP.BRep import BRep_Builder
+    from OCP.BRepMesh import BRepMesh_IncrementalMesh
+    from OCP.BRepTools import BRepTools
+    from OCP.TopoDS import TopoDS_Compound
+
+    from OCP.IMeshTools import IMeshTools_MeshAlgoType, IMeshTools_Parameters
+    from OCP.Message import Message_ProgressRange
+
+    def params(deflection):
+        p = IMeshTools_Parameters()
+        p.Deflection = deflection
+        p.Angle = angular
+        p.Relative = False
+        p.InParallel = False
+        # Delabella triangulates the long-boundary planar caps far faster than Watson
+        p.MeshAlgo = IMeshTools_MeshAlgoType.IMeshTools_MeshAlgoType_Delabella
+        return p
+
+    BRepTools.Clean_s(shape)
+    if fine_faces:
+        comp = TopoDS_Compound()
+        bld = BRep_Builder()
+        bld.MakeCompound(comp)
+        for f in fine_faces:
+            bld.Add(comp, f)
+        BRepMesh_IncrementalMesh(comp, params(fine_tol), Message_ProgressRange())
+    m = BRepMesh_IncrementalMesh(shape, params(max(coarse_tol, fine_tol)), Message_ProgressRange())
+    if not m.IsDone():
+        raise BuildError("the tessellation failed")
+
+
+def export_stl(part, path, band=None, fine_tol: float = STL_FLANK_TOLERANCE,
+               coarse_tol: float = STL_BODY_TOLERANCE) -> Path:
+    """Binary STL of one part. ``band`` = (r_lo, r_hi) of the toothed faces, or None."""
+    from OCP.StlAPI import StlAPI_Writer
+
+    shape = part.wrapped
+    faces = tooth_faces(shape, *band) if band else []
+    mesh(shape, faces, fine_tol, coarse_tol)
+    w = StlAPI_Writer()
+    w.ASCIIMode = False
+    with atomic_path(path) as tmp:
+        if not w.Write(shape, str(tmp)):
+            raise BuildError(f"{Path(path).name}: the STL writer failed")
+    return Path(path)
+
+
+# ----------------------------------------------------------------------------------------------
+# DXF
+
+
+def _add_chain(msp, pieces, layer: str):
+    for pc in pieces:
+        p = pc.prim
+        if isinstance(p, Line):
+            msp.add_line(p.start, p.end, dxfattribs={"layer": layer})
+        elif isinstance(p, Arc):
+            a0 = math.degrees(math.atan2(p.start[1] - p.center[1], p.start[0] - p.center[0]))
+            a1 = math.degrees(math.atan2(p.end[1] - p.center[1], p.end[0] - p.center[0]))
+            if p.sweep < 0:      # DXF arcs run counter-clockwise from start to end angle
+                a0, a1 = a1, a0
+            msp.add_arc(p.center, p.radius, a0, a1, dxfattribs={"layer": layer})
+        else:
+            raise BuildError(f"DXF layer {layer}: only arcs and lines are written, got "
+                             f"{p.kind}")
+
+
+def export_dxf(analysis, path) -> Path:
+    """FS and CS tooth outlines in the gear frame (mm), as closed chains of ARC and LINE
+    entities: layer FS_TOOTH (tooth 0 closed by its root circle), CS_SPACE (tooth space 0
+    closed by the tip circle), FS_OUTLINE and CS_OUTLINE (the whole toothed outlines of the FS
+    rim and of the CS ring, for wire EDM). The CS always uses the fitted arcs."""
+    import ezdxf
+
+    from .outline import cs_outline, cs_space_closed, fs_outline, fs_tooth_closed
+
+    d = analysis.design
+    doc = ezdxf.new("R2010", setup=False)
+    doc.units = ezdxf.units.MM
+    msp = doc.modelspace()
+    layers = {"FS_TOOTH": fs_tooth_closed(analysis.profile, d.r_m),
+              "CS_SPACE": cs_space_closed(analysis.cs),
+              "FS_OUTLINE": fs_outline(analysis.profile, d.r_m, d.z1),
+              "CS_OUTLINE": cs_outline(analysis.cs)}
+    for i, (name, pieces) in enumerate(layers.items()):
+        doc.layers.add(name, color=[1, 3, 5, 6][i])
+        _add_chain(msp, pieces, name)
+    with atomic_path(path) as tmp:
+        doc.saveas(tmp)
+    return Path(path)
+
+
+def read_dxf_chains(path) -> dict:
+    """Re-read a profiles.dxf: per layer, (entity types, largest endpoint gap when the
+    entities are chained in file order, closed)."""
+    import ezdxf
+
+    doc = ezdxf.readfile(str(path))
+    out = {}
+    for layer in ("FS_TOOTH", "CS_SPACE", "FS_OUTLINE", "CS_OUTLINE"):
+        ents = [e for e in doc.modelspace() if e.dxf.layer == layer]
+        segs = []
+        for e in ents:
+            if e.dxftype() == "LINE":
+                segs.append((np.array(e.dxf.start)[:2], np.array(e.dxf.end)[:2]))
+            elif e.dxftype() == "ARC":
+                c, r = np.array(e.dxf.center)[:2], e.dxf.radius
+                a0, a1 = math.radians(e.dxf.start_angle), math.radians(e.dxf.end_angle)
+                p0 = c + r * np.array([math.cos(a0), math.sin(a0)])
+                p1 = c + r * np.array([math.cos(a1), math.sin(a1)])
+                segs.append((p0, p1))
+            else:
+                segs.append(None)
+        out[layer] = {"types": sorted({e.dxftype() for e in ents}), "n": len(ents),
+                      "segments": segs}
+    return out

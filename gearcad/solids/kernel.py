@@ -1,0 +1,251 @@
+"""The thin layer between exact 2D outlines and the OCCT kernel (OCP).
+
+Outlines become edges that share their vertices (consecutive pieces use the same
+``TopoDS_Vertex``, so the wire is closed topologically, not by tolerance), then one wire, one
+planar face with its holes, and one prism. Kernel exceptions become :class:`BuildError` with the
+part and the key that decide the failing step.
+"""
+
+from __future__ import annotations
+
+import math
+from contextlib import contextmanager
+
+from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut, BRepAlgoAPI_Fuse
+from OCP.BRepBuilderAPI import (BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace,
+                                BRepBuilderAPI_MakeVertex, BRepBuilderAPI_MakeWire)
+from OCP.BRepCheck import BRepCheck_Analyzer
+from OCP.BRepGProp import BRepGProp
+from OCP.BRepPrimAPI import BRepPrimAPI_MakeCylinder, BRepPrimAPI_MakePrism, BRepPrimAPI_MakeRevol
+from OCP.collections import HArray1_gp_Pnt
+from OCP.GC import GC_MakeArcOfCircle
+from OCP.Geom import Geom_Circle
+from OCP.GeomAPI import GeomAPI_Interpolate
+from OCP.GProp import GProp_GProps
+from OCP.gp import gp_Ax1, gp_Ax2, gp_Circ, gp_Dir, gp_Pln, gp_Pnt, gp_Vec
+from OCP.TopoDS import TopoDS, TopoDS_Compound, TopoDS_Shape
+from OCP.BRep import BRep_Builder
+from OCP.collections import List_TopoDS_Shape as TopTools_ListOfShape
+
+from ..errors import BuildError
+from ..geometry2d import Arc, Line
+from .outline import Piece, Spline2D
+
+_Z = gp_Dir(0, 0, 1)
+_MZ = gp_Dir(0, 0, -1)
+
+
+@contextmanager
+def kernel_step(what: str):
+    """Turn any kernel failure inside the block into a one-line BuildError naming ``what``."""
+    try:
+        yield
+    except BuildError:
+        raise
+    except Exception as exc:  # OCP raises Standard_Failure subclasses as plain exceptions
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise BuildError(f"{what}: the kernel failed ({msg})") from None
+
+
+def _pnt(p, z: float = 0.0) -> gp_Pnt:
+    return gp_Pnt(float(p[0]), float(p[1]), z)
+
+
+def reverse_pieces(pieces: list[Piece]) -> list[Piece]:
+    """The same outline traced the other way (joint flags move with it)."""
+    n = len(pieces)
+    out = []
+    for i in range(n - 1, -1, -1):
+        # the joint after the reversed piece i is the joint that was before piece i
+        out.append(Piece(pieces[i].prim.reversed(), pieces[i - 1].smooth_after))
+    return out
+
+
+def edges_from_pieces_open(pieces: list[Piece], z: float = 0.0) -> list:
+    return edges_from_pieces(pieces, z, closed=False)
+
+
+def edges_from_pieces(pieces: list[Piece], z: float = 0.0, closed: bool = True) -> list:
+    """One edge per piece; consecutive edges share a vertex; when closed, the last ends on the
+    first's start vertex (the gaps were checked by :func:`outline.check_outline`)."""
+    v0 = BRepBuilderAPI_MakeVertex(_pnt(pieces[0].prim.start, z)).Vertex()
+    v = v0
+    edges = []
+    n = len(pieces)
+    for i, pc in enumerate(pieces):
+        p = pc.prim
+        v_end = v0 if (closed and i == n - 1) else BRepBuilderAPI_MakeVertex(_pnt(p.end, z)).Vertex()
+        if isinstance(p, Line):
+            mk = BRepBuilderAPI_MakeEdge(v, v_end)
+        elif isinstance(p, Arc):
+            ax = gp_Ax2(_pnt(p.center, z), _Z if p.sweep >= 0 else _MZ)
+            mk = BRepBuilderAPI_MakeEdge(Geom_Circle(ax, p.radius), v, v_end)
+        elif isinstance(p, Spline2D):
+            arr = HArray1_gp_Pnt(1, len(p.pts))
+            for j, q in enumerate(p.pts):
+                arr.SetValue(j + 1, _pnt(q, z))
+            interp = GeomAPI_Interpolate(arr, False, 1e-9)
+            interp.Perform()
+            if not interp.IsDone():
+                raise BuildError("spline interpolation failed")
+            mk = BRepBuilderAPI_MakeEdge(interp.Curve(), v, v_end)
+        else:  # pragma: no cover
+            raise TypeError(type(p))
+        if not mk.IsDone():
+            raise BuildError(f"edge {i} ({p.kind}) could not be made (error {mk.Error()})")
+        edges.append(mk.Edge())
+        v = v_end
+    return edges
+
+
+def wire_from_edges(edges):
+    lst = TopTools_ListOfShape()
+    for e in edges:
+        lst.Append(e)
+    mk = BRepBuilderAPI_MakeWire()
+    mk.Add(lst)
+    if not mk.IsDone():
+        raise BuildError(f"the wire could not be closed (error {mk.Error()})")
+    w = mk.Wire()
+    return w
+
+
+def outline_wire(pieces: list[Piece], z: float = 0.0):
+    return wire_from_edges(edges_from_pieces(pieces, z))
+
+
+def circle_wire(radius: float, center=(0.0, 0.0), ccw: bool = True, z: float = 0.0):
+    e = BRepBuilderAPI_MakeEdge(gp_Circ(gp_Ax2(_pnt(center, z), _Z if ccw else _MZ),
+                                        radius)).Edge()
+    return wire_from_edges([e])
+
+
+def closed_spline_wire(points, ccw: bool = True, z: float = 0.0):
+    """A periodic interpolating B-spline through (N, 2) points (the WG cam)."""
+    pts = list(points) if ccw else list(points)[::-1]
+    arr = HArray1_gp_Pnt(1, len(pts))
+    for j, q in enumerate(pts):
+        arr.SetValue(j + 1, _pnt(q, z))
+    interp = GeomAPI_Interpolate(arr, True, 1e-9)
+    interp.Perform()
+    if not interp.IsDone():
+        raise BuildError("periodic spline interpolation failed")
+    e = BRepBuilderAPI_MakeEdge(interp.Curve()).Edge()
+    return wire_from_edges([e]), interp.Curve()
+
+
+def planar_face(outer, holes=(), z: float = 0.0):
+    """Face in the plane z bounded by ``outer`` (counter-clockwise) with clockwise holes."""
+    mk = BRepBuilderAPI_MakeFace(gp_Pln(gp_Pnt(0, 0, z), _Z), outer, True)
+    for h in holes:
+        mk.Add(h)
+    if not mk.IsDone():
+        raise BuildError(f"the planar face could not be made (error {mk.Error()})")
+    return mk.Face()
+
+
+def prism(face, height: float, z0: float = 0.0):
+    mk = BRepPrimAPI_MakePrism(face, gp_Vec(0, 0, height), True)
+    mk.Build()
+    if not mk.IsDone():
+        raise BuildError("the extrusion failed")
+    return mk.Shape()
+
+
+def xz_profile_face(segments):
+    """Face in the XZ half-plane (x = radius, z = axial) from a closed list of segments, each
+    ``("line", p, q)`` or ``("arc", p, mid, q)`` with 2D points (r, z)."""
+    def P(p):
+        return gp_Pnt(float(p[0]), 0.0, float(p[1]))
+    edges = []
+    verts = {}
+
+    def V(p):
+        key = (round(p[0], 12), round(p[1], 12))
+        if key not in verts:
+            verts[key] = BRepBuilderAPI_MakeVertex(P(p)).Vertex()
+        return verts[key]
+    for s in segments:
+        if s[0] == "line":
+            edges.append(BRepBuilderAPI_MakeEdge(V(s[1]), V(s[2])).Edge())
+        else:
+            arc = GC_MakeArcOfCircle(P(s[1]), P(s[2]), P(s[3])).Value()
+            edges.append(BRepBuilderAPI_MakeEdge(arc, V(s[1]), V(s[3])).Edge())
+    w = wire_from_edges(edges)
+    mk = BRepBuilderAPI_MakeFace(gp_Pln(gp_Pnt(0, 0, 0), gp_Dir(0, -1, 0)), w, True)
+    if not mk.IsDone():
+        raise BuildError("the revolve profile face could not be made")
+    return mk.Face()
+
+
+def revolve(face):
+    mk = BRepPrimAPI_MakeRevol(face, gp_Ax1(gp_Pnt(0, 0, 0), _Z), 2 * math.pi, True)
+    mk.Build()
+    if not mk.IsDone():
+        raise BuildError("the revolution failed")
+    return mk.Shape()
+
+
+def cylinders(centers, radius: float, z0: float, height: float):
+    """A compound of axial cylinders (tools for one boolean cut)."""
+    comp = TopoDS_Compound()
+    bld = BRep_Builder()
+    bld.MakeCompound(comp)
+    for c in centers:
+        cyl = BRepPrimAPI_MakeCylinder(gp_Ax2(_pnt(c, z0), _Z), radius, height).Shape()
+        bld.Add(comp, cyl)
+    return comp
+
+
+def cut(shape, tool):
+    op = BRepAlgoAPI_Cut(shape, tool)
+    if not op.IsDone():
+        raise BuildError("the boolean cut failed")
+    return op.Shape()
+
+
+def fuse_touching(a, b):
+    """Fuse two solids that only touch (a shared plane): the glue option skips the
+    face-face intersection of the toothed outline."""
+    args, tools = TopTools_ListOfShape(), TopTools_ListOfShape()
+    args.Append(a)
+    tools.Append(b)
+    op = BRepAlgoAPI_Fuse()
+    op.SetArguments(args)
+    op.SetTools(tools)
+    from OCP.BOPAlgo import BOPAlgo_GlueEnum
+    op.SetGlue(BOPAlgo_GlueEnum.BOPAlgo_GlueShift)
+    op.SetRunParallel(False)
+    op.Build()
+    if not op.IsDone():
+        raise BuildError("the boolean fuse failed")
+    return op.Shape()
+
+
+def single_solid(shape, what: str):
+    from OCP.TopAbs import TopAbs_SOLID
+    from OCP.TopExp import TopExp_Explorer
+    ex = TopExp_Explorer(shape, TopAbs_SOLID)
+    solids = []
+    while ex.More():
+        solids.append(TopoDS.Solid(ex.Current()))
+        ex.Next()
+    if len(solids) != 1:
+        raise BuildError(f"{what}: expected one solid, the kernel made {len(solids)}")
+    return solids[0]
+
+
+def volume(shape: TopoDS_Shape) -> float:
+    props = GProp_GProps()
+    BRepGProp.VolumeProperties_s(shape, props)
+    return props.Mass()
+
+
+def check_valid(shape, what: str):
+    if not BRepCheck_Analyzer(shape).IsValid():
+        raise BuildError(f"{what}: the solid fails the kernel's validity check (is_valid)")
+    v = volume(shape)
+    if not v > 0:
+        raise BuildError(f"{what}: the solid has non-positive volume {v:.6g} mm^3 "
+                         f"(inside-out outline)")
+    return v

@@ -1,0 +1,249 @@
+"""Closed 2D outlines of the toothed parts in the gear frame, as exact primitives (no CAD).
+
+Gear frame = S2 of theory.md section 3 for the CS; for the *undeformed* (manufactured) FS the
+same axes, with FS tooth k the S1 tooth whose origin is moved to (0, r_m) and turned clockwise
+by ``k 2 pi / z1`` about the gear centre. In S1 the FS tip and root lines are straight; on the
+solid the tooth is closed by the **tip circle through A** and the **root circle through D**,
+both centred on the gear axis (they differ from the straight lines by ``x^2 / 2r``, about
+0.25 um at A and 2 um at D on the reference design, outside the working flank).
+
+Each outline is a list of :class:`Piece` (a primitive and whether the joint to the next piece
+must be tangent-continuous). :func:`check_outline` verifies endpoint and tangent continuity
+before anything becomes a wire.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import BuildError
+from ..geometry2d import Arc, Line, _mirror, _rot
+
+GAP_TOL = 1e-9        # mm: largest endpoint gap accepted between consecutive pieces
+ON_ARC_TOL = 1e-9     # mm: arc end points must lie on their circle
+KINK_TOL = 1e-6       # rad: largest tangent kink at a joint that must be smooth (exact G1)
+
+
+@dataclass(frozen=True)
+class Spline2D:
+    """An interpolating curve through points (only for the optional exact-spline CS flank).
+    Tangents at the ends are estimated from the end points; the kernel interpolates."""
+
+    pts: tuple
+
+    kind = "spline"
+
+    @property
+    def start(self):
+        return self.pts[0]
+
+    @property
+    def end(self):
+        return self.pts[-1]
+
+    def _t(self, a, b):
+        d = np.subtract(b, a)
+        return d / np.hypot(*d)
+
+    def tangent_at_start(self):
+        return self._t(self.pts[0], self.pts[1])
+
+    def tangent_at_end(self):
+        return self._t(self.pts[-2], self.pts[-1])
+
+    def rotated(self, angle):
+        return Spline2D(tuple(_rot(p, angle) for p in self.pts))
+
+    def mirrored(self):
+        return Spline2D(tuple(_mirror(p) for p in self.pts))
+
+    def reversed(self):
+        return Spline2D(tuple(reversed(self.pts)))
+
+    def points(self, chord_tol: float = 1e-4, min_points: int = 2):
+        return np.asarray(self.pts, float)
+
+
+@dataclass(frozen=True)
+class Piece:
+    prim: object          # Arc | Line | Spline2D
+    smooth_after: bool    # the joint to the next piece must be G1
+
+
+def _shift(prim, dy: float):
+    def s(p):
+        return (p[0], p[1] + dy)
+    if isinstance(prim, Arc):
+        return Arc(s(prim.center), prim.radius, s(prim.start), s(prim.end))
+    return Line(s(prim.start), s(prim.end))
+
+
+def fs_tooth_pieces(profile, r_m: float) -> list[Piece]:
+    """FS tooth 0 in the gear frame, D' -> A' -> A -> D (left flank, tip circle, right flank),
+    followed by the root circle arc from D to the next tooth's D'. One FS pitch."""
+    right = [_shift(p, r_m) for p in profile.flank_chain()]
+    left = [p.mirrored().reversed() for p in reversed(right)]
+    r_tip = math.hypot(*right[0].start)
+    tip = Arc((0.0, 0.0), r_tip, left[-1].end, right[0].start)
+    return [Piece(left[0], True), Piece(left[1], True), Piece(left[2], False), Piece(tip, False),
+            Piece(right[0], True), Piece(right[1], True), Piece(right[2], False)]
+
+
+def fs_kink_tol(design) -> float:
+    """Kink allowed at B and C: what ``tooth.g1_tolerance`` lets through, (2 tol) / |BC|."""
+    if design.offsets_derived:
+        return KINK_TOL
+    return max(KINK_TOL, 2 * design.g1_tolerance / max(design.tooth.hl, 1e-3))
+
+
+def fs_outline(profile, r_m: float, z1: int) -> list[Piece]:
+    """The closed outer outline of the FS toothed rim, clockwise, z1 teeth."""
+    tooth = fs_tooth_pieces(profile, r_m)
+    pitch = 2 * math.pi / z1
+    d_left = tooth[0].prim.start
+    r_root = math.hypot(*tooth[-1].prim.end)
+    root = Arc((0.0, 0.0), r_root, tooth[-1].prim.end, _rot(d_left, pitch))
+    one = tooth + [Piece(root, False)]
+    return _repeat(one, pitch, z1)
+
+
+def fs_tooth_closed(profile, r_m: float) -> list[Piece]:
+    """One FS tooth closed by its root circle arc D -> D' (for the DXF)."""
+    tooth = fs_tooth_pieces(profile, r_m)
+    r_root = math.hypot(*tooth[-1].prim.end)
+    base = Arc((0.0, 0.0), r_root, tooth[-1].prim.end, tooth[0].prim.start)
+    return tooth + [Piece(base, False)]
+
+
+def _cs_right_flank(cs, exact_spline: bool):
+    """Right flank of CS space 0, root circle -> tip circle, as (primitive, smooth_after)."""
+    if exact_spline:
+        pts = exact_flank_points(cs)
+        return [(Spline2D(tuple(map(tuple, pts))), False)]
+    chain = cs.flank_chain()
+    smooth = cs.gap_kind == "common tangent"
+    return [(p, smooth and i < len(chain) - 1) for i, p in enumerate(chain)]
+
+
+def exact_flank_points(cs, spacing: float = 4e-3) -> np.ndarray:
+    """Exact conjugate points for a spline flank: from the root-circle point of the fitted
+    concave arc (the flank continues up to the root circle as that arc does) through the contact
+    points (ordered root -> tip, thinned to about ``spacing`` mm) to the tip-circle point.
+    Points closer than the spacing would make the interpolant wiggle."""
+    pts = np.asarray(cs.exact_points, float)
+    r = np.hypot(pts[:, 0], pts[:, 1])
+    keep = (r < cs.p_root[1] - spacing) & (r > cs.tip_radius + spacing / 4)
+    pts = pts[keep]
+    out = [np.asarray(cs.p_root)]
+    for p in pts:
+        if np.hypot(*(p - out[-1])) >= spacing:
+            out.append(p)
+    tip = np.asarray(cs.p_tip)
+    if np.hypot(*(tip - out[-1])) < spacing / 2:
+        out.pop()
+    out.append(tip)
+    return np.array(out)
+
+
+def cs_space_pieces(cs, exact_spline: bool = False) -> list[Piece]:
+    """CS tooth space 0 in S2: left flank (tip -> root), root circle arc, right flank
+    (root -> tip), tip circle arc to the next space's left flank. One CS pitch."""
+    right = _cs_right_flank(cs, exact_spline)
+    left = [(p.mirrored().reversed(), s) for p, s in reversed(right)]
+    # smoothness flags move with the reversal: the joint after left[i] is the joint before
+    # right[n-1-i], i.e. after right[n-2-i]
+    n = len(right)
+    left = [(left[i][0], right[n - 2 - i][1] if i < n - 1 else False) for i in range(n)]
+    pitch = 2 * math.pi / cs.z2
+    root = Arc((0.0, 0.0), cs.root_radius, left[-1][0].end, right[0][0].start)
+    tip = Arc((0.0, 0.0), cs.tip_radius, right[-1][0].end, _rot(left[0][0].start, pitch))
+    return ([Piece(p, s) for p, s in left] + [Piece(root, False)]
+            + [Piece(p, s) for p, s in right] + [Piece(tip, False)])
+
+
+def cs_outline(cs, exact_spline: bool = False) -> list[Piece]:
+    """The closed inner outline of the CS ring, clockwise, z2 tooth spaces."""
+    return _repeat(cs_space_pieces(cs, exact_spline), 2 * math.pi / cs.z2, cs.z2)
+
+
+def cs_space_closed(cs) -> list[Piece]:
+    """One CS tooth space closed across its opening by the tip circle (for the DXF)."""
+    sp = cs_space_pieces(cs)[:-1]
+    close = Arc((0.0, 0.0), cs.tip_radius, sp[-1].prim.end, sp[0].prim.start)
+    return sp + [Piece(close, False)]
+
+
+def _repeat(one: list[Piece], pitch: float, count: int) -> list[Piece]:
+    """Place one pitch ``count`` times by rotation (build once, place by transform)."""
+    out = []
+    for k in range(count):
+        a = k * pitch
+        out.extend(Piece(p.prim.rotated(a), p.smooth_after) if k else p for p in one)
+    return out
+
+
+@dataclass(frozen=True)
+class OutlineCheck:
+    n_pieces: int
+    max_gap: float           # mm, largest endpoint gap between consecutive pieces
+    max_off_arc: float       # mm, largest distance of an arc end point from its circle
+    max_smooth_kink: float   # rad, largest kink at joints that must be tangent-continuous
+    min_corner: float        # rad, smallest kink at the deliberate corners
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def check_outline(pieces: list[Piece], what: str, kink_tol: float = KINK_TOL) -> OutlineCheck:
+    """Endpoint and tangent continuity of a closed outline; BuildError naming ``what``.
+
+    ``kink_tol`` bounds the kink at joints that must be smooth. A rounded (not exactly G1)
+    tooth parameter set has a kink at B and C of about (tangency miss) / |BC|; the FS caller
+    allows what ``tooth.g1_tolerance`` allows."""
+    n = len(pieces)
+    gap = off = kink_s = 0.0
+    corner = math.pi
+    for i, pc in enumerate(pieces):
+        a, b = pc.prim, pieces[(i + 1) % n].prim
+        g = math.hypot(a.end[0] - b.start[0], a.end[1] - b.start[1])
+        gap = max(gap, g)
+        if isinstance(a, Arc):
+            for q in (a.start, a.end):
+                off = max(off, abs(math.hypot(q[0] - a.center[0], q[1] - a.center[1])
+                                   - a.radius))
+        ta, tb = a.tangent_at_end(), b.tangent_at_start()
+        k = math.acos(max(-1.0, min(1.0, float(ta @ tb))))
+        if pc.smooth_after:
+            kink_s = max(kink_s, k)
+        else:
+            corner = min(corner, k)
+    if gap > GAP_TOL:
+        raise BuildError(f"{what}: the outline has a gap of {gap:.3e} mm between two pieces "
+                         f"(limit {GAP_TOL:g} mm)")
+    if off > ON_ARC_TOL:
+        raise BuildError(f"{what}: an arc end point lies {off:.3e} mm off its circle")
+    if kink_s > kink_tol:
+        raise BuildError(f"{what}: the flank has a tangent kink of {kink_s:.3e} rad (limit "
+                         f"{kink_tol:g} rad; see tooth.g1_tolerance / tooth.derive_offsets)")
+    return OutlineCheck(n_pieces=n, max_gap=gap, max_off_arc=off, max_smooth_kink=kink_s,
+                        min_corner=corner)
+
+
+def signed_area(pieces: list[Piece]) -> float:
+    """Signed area enclosed by a closed outline (exact for arcs and lines; counter-clockwise
+    positive): Green's theorem, with the circular segment of every arc added."""
+    area = 0.0
+    for pc in pieces:
+        p = pc.prim
+        area += 0.5 * (p.start[0] * p.end[1] - p.end[0] * p.start[1])
+        if isinstance(p, Arc):
+            th = p.sweep
+            area += 0.5 * p.radius**2 * (th - math.sin(th))
+        elif isinstance(p, Spline2D):
+            pts = np.asarray(p.pts)
+            area += 0.5 * float(np.sum(pts[:-1, 0] * pts[1:, 1] - pts[1:, 0] * pts[:-1, 1]))
+            area -= 0.5 * (p.start[0] * p.end[1] - p.end[0] * p.start[1])
+    return area

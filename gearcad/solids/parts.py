@@ -1,0 +1,336 @@
+"""The three parts as build123d objects (the line / sketch / part triad of bd_warehouse).
+
+- :class:`FlexsplineToothLine`, :class:`FlexsplinePlan`, :class:`FlexsplineRim`,
+  :class:`Flexspline`
+- :class:`CircularSplineSpaceLine`, :class:`CircularSplinePlan`, :class:`CircularSpline`
+- :class:`WaveGeneratorCam`, :class:`WaveGeneratorBearing`
+
+Each toothed plan is one closed outline assembled from the exact edges of all teeth (arcs and
+lines; one pitch built once and placed by rotation), checked for endpoint and tangent
+continuity (:func:`gearcad.solids.outline.check_outline`) before it becomes a wire, and
+extruded once: no per-tooth booleans. Objects carry their defining numbers as attributes
+(``z``, ``module``, ``pitch_radius``, ``root_radius``, ``tip_radius``, ...), so a notebook or
+viewer can ``show()`` them and read them.
+
+Placement (as manufactured, coaxial, axis = +Z): the toothed rim of the FS, the CS ring and the
+WG all span z = 0 .. face width; the FS wall, diaphragm and hub continue to z = length.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from build123d import BaseLineObject, BasePartObject, BaseSketchObject, Color, Face, Solid, Wire
+
+from ..errors import BuildError
+from . import kernel as K
+from .outline import (check_outline, cs_outline, cs_space_pieces, fs_kink_tol, fs_outline,
+                      fs_tooth_pieces, signed_area)
+
+COLORS = {"flexspline": Color(0.72, 0.74, 0.78), "circular_spline": Color(0.35, 0.38, 0.45),
+          "wave_generator": Color(0.85, 0.55, 0.20), "bearing": Color(0.55, 0.70, 0.85)}
+
+
+def _ccw(pieces):
+    return pieces if signed_area(pieces) > 0 else K.reverse_pieces(pieces)
+
+
+def _cw(pieces):
+    return pieces if signed_area(pieces) < 0 else K.reverse_pieces(pieces)
+
+
+# ----------------------------------------------------------------------------------------------
+# flexspline
+
+
+class FlexsplineToothLine(BaseLineObject):
+    """One FS pitch in the gear frame: tooth 0 (D' -> tip circle -> D) as an open wire."""
+
+    def __init__(self, analysis, mode=None):
+        d = analysis.design
+        pieces = fs_tooth_pieces(analysis.profile, d.r_m)
+        with K.kernel_step("flexspline tooth line"):
+            w = K.wire_from_edges(K.edges_from_pieces_open(pieces))
+        self.pieces = pieces
+        super().__init__(Wire(w))
+
+
+class FlexsplinePlan(BaseSketchObject):
+    """The toothed annulus of the FS rim: z1 exact double-arc teeth outside, the bore
+    (radius r_m - ds) inside."""
+
+    def __init__(self, analysis, dims, mode=None):
+        d = analysis.design
+        pieces = fs_outline(analysis.profile, d.r_m, d.z1)
+        self.outline_check = check_outline(pieces, "flexspline outline (tooth.* keys)",
+                                           fs_kink_tol(d))
+        with K.kernel_step("flexspline plan (tooth.*, flexspline.face_width)"):
+            outer = K.outline_wire(_ccw(pieces))
+            bore = K.circle_wire(dims.r_bore, ccw=False)
+            face = K.planar_face(outer, [bore])
+        self.pieces = pieces
+        self.z = d.z1
+        self.module = d.module
+        self.pitch_radius = d.r_p1
+        self.neutral_radius = d.r_m
+        self.root_radius = dims.r_root
+        self.tip_radius = dims.r_tip
+        self.bore_radius = dims.r_bore
+        self.outline_area = signed_area(_ccw(pieces)) - math.pi * dims.r_bore**2
+        super().__init__(Face(face))
+
+
+class FlexsplineRim(BasePartObject):
+    """The toothed rim alone: the FS plan extruded once by the face width."""
+
+    def __init__(self, analysis, dims, mode=None):
+        plan = FlexsplinePlan(analysis, dims)
+        with K.kernel_step("flexspline rim (flexspline.face_width)"):
+            solid = K.single_solid(K.prism(plan.wrapped, dims.face_width), "flexspline rim")
+        self.volume_brep = K.check_valid(solid, "flexspline rim")
+        self.plan = plan
+        for k in ("z", "module", "pitch_radius", "neutral_radius", "root_radius", "tip_radius",
+                  "bore_radius", "outline_check"):
+            setattr(self, k, getattr(plan, k))
+        self.face_width = dims.face_width
+        super().__init__(Solid(solid))
+        self.label = "flexspline_rim"
+
+
+def _fs_body_profile(f):
+    """(r, z) profile of the wall, fillets, diaphragm and hub, above the rim (z >= b)."""
+    rb, ro, b, L = f.r_bore, f.r_wall_outer, f.face_width, f.length
+    td, rf, Ro, th = f.diaphragm_thickness, f.fillet_radius, f.outer_fillet_radius, f.hub_thickness
+    rh, rhb = f.hub_diameter / 2, f.hub_bore_diameter / 2
+    c45 = math.sqrt(0.5)
+    if f.type == "cup":
+        return [("line", (rb, b), (ro, b)), ("line", (ro, b), (ro, L - Ro)),
+                ("arc", (ro, L - Ro), (ro - Ro + Ro * c45, L - Ro + Ro * c45), (ro - Ro, L)),
+                ("line", (ro - Ro, L), (rhb, L)), ("line", (rhb, L), (rhb, L - th)),
+                ("line", (rhb, L - th), (rh, L - th)), ("line", (rh, L - th), (rh, L - td)),
+                ("line", (rh, L - td), (rb - rf, L - td)),
+                ("arc", (rb - rf, L - td), (rb - rf + rf * c45, L - td - rf + rf * c45),
+                 (rb, L - td - rf)),
+                ("line", (rb, L - td - rf), (rb, b))]
+    return [("line", (rb, b), (ro, b)), ("line", (ro, b), (ro, L - td - rf)),
+            ("arc", (ro, L - td - rf), (ro + rf - rf * c45, L - td - rf + rf * c45),
+             (ro + rf, L - td)),
+            ("line", (ro + rf, L - td), (rhb, L - td)), ("line", (rhb, L - td), (rhb, L - th)),
+            ("line", (rhb, L - th), (rh, L - th)), ("line", (rh, L - th), (rh, L)),
+            ("line", (rh, L), (rb + Ro, L)),
+            ("arc", (rb + Ro, L), (rb + Ro - Ro * c45, L - Ro + Ro * c45), (rb, L - Ro)),
+            ("line", (rb, L - Ro), (rb, b))]
+
+
+def bolt_centers(n: int, bcd: float, phase: float = 0.0):
+    a = phase + 2 * math.pi * np.arange(n) / max(n, 1)
+    return [(0.5 * bcd * math.sin(t), 0.5 * bcd * math.cos(t)) for t in a]
+
+
+class Flexspline(BasePartObject):
+    """The flexspline as manufactured (undeformed): toothed rim (z = 0 .. b), thin wall, the
+    fillet into the diaphragm, the diaphragm and the hub with its bore and bolt circle (cup
+    type: all inside the wall; hat type: turned outward into a flange). The rim is extruded
+    once from its plan; the rest is one revolution with the bolt holes cut by one boolean, and
+    the two are glued on their shared plane z = b."""
+
+    def __init__(self, analysis, dims, mode=None):
+        f = dims
+        rim = FlexsplineRim(analysis, f)
+        keys = ("flexspline.length, wall_thickness, fillet_radius, diaphragm_thickness, "
+                "hub_*")
+        with K.kernel_step(f"flexspline body ({keys})"):
+            body = K.revolve(K.xz_profile_face(_fs_body_profile(f)))
+            body = K.single_solid(body, "flexspline body")
+        if f.bolt_count:
+            with K.kernel_step("flexspline bolt holes (flexspline.bolt_*)"):
+                tools = K.cylinders(bolt_centers(f.bolt_count, f.bolt_circle_diameter),
+                                    f.bolt_hole_diameter / 2, f.length - f.hub_thickness - 1.0,
+                                    f.hub_thickness + 2.0)
+                body = K.single_solid(K.cut(body, tools), "flexspline body")
+        with K.kernel_step("flexspline (rim + body fuse, flexspline.face_width)"):
+            solid = K.single_solid(K.fuse_touching(rim.wrapped, body), "flexspline")
+        self.volume_brep = K.check_valid(solid, "flexspline")
+        self.rim = rim
+        self.dims = f
+        for k in ("z", "module", "pitch_radius", "neutral_radius", "root_radius", "tip_radius",
+                  "bore_radius", "face_width", "outline_check"):
+            setattr(self, k, getattr(rim, k))
+        self.type = f.type
+        super().__init__(Solid(solid))
+        self.label = "flexspline"
+        self.color = COLORS["flexspline"]
+
+
+# ----------------------------------------------------------------------------------------------
+# circular spline
+
+
+class CircularSplineSpaceLine(BaseLineObject):
+    """One CS pitch in S2: tooth space 0 (left flank, root circle, right flank) and the tip
+    circle to the next space, as an open wire."""
+
+    def __init__(self, analysis, exact_spline: bool = False, mode=None):
+        pieces = cs_space_pieces(analysis.cs, exact_spline)
+        with K.kernel_step("circular spline space line"):
+            w = K.wire_from_edges(K.edges_from_pieces_open(pieces))
+        self.pieces = pieces
+        super().__init__(Wire(w))
+
+
+class CircularSplinePlan(BaseSketchObject):
+    """The CS ring plan: outer circle, bolt holes, z2 tooth spaces inside."""
+
+    def __init__(self, analysis, dims, mode=None):
+        d, cs = analysis.design, analysis.cs
+        pieces = cs_outline(cs, dims.exact_spline)
+        self.outline_check = check_outline(pieces, "circular spline outline "
+                                                   "(circular_spline.* keys)")
+        with K.kernel_step("circular spline plan (circular_spline.outer_diameter, bolt_*)"):
+            outer = K.circle_wire(dims.outer_diameter / 2, ccw=True)
+            holes = [K.outline_wire(_cw(pieces))]
+            if dims.bolt_count:
+                holes += [K.circle_wire(dims.bolt_hole_diameter / 2, c, ccw=False)
+                          for c in bolt_centers(dims.bolt_count, dims.bolt_circle_diameter,
+                                                math.pi / dims.bolt_count)]
+            face = K.planar_face(outer, holes)
+        self.pieces = pieces
+        self.z = d.z2
+        self.module = d.module
+        self.pitch_radius = d.r_p2
+        self.root_radius = cs.root_radius
+        self.tip_radius = cs.tip_radius
+        self.outer_radius = dims.outer_diameter / 2
+        self.exact_spline = dims.exact_spline
+        super().__init__(Face(face))
+
+
+class CircularSpline(BasePartObject):
+    """The CS ring: its plan extruded once by the face width (z = 0 .. b)."""
+
+    def __init__(self, analysis, dims, mode=None):
+        plan = CircularSplinePlan(analysis, dims)
+        with K.kernel_step("circular spline (circular_spline.face_width)"):
+            solid = K.single_solid(K.prism(plan.wrapped, dims.face_width), "circular spline")
+        self.volume_brep = K.check_valid(solid, "circular spline")
+        self.plan = plan
+        for k in ("z", "module", "pitch_radius", "root_radius", "tip_radius", "outer_radius",
+                  "outline_check", "exact_spline"):
+            setattr(self, k, getattr(plan, k))
+        self.face_width = dims.face_width
+        self.dims = dims
+        super().__init__(Solid(solid))
+        self.label = "circular_spline"
+        self.color = COLORS["circular_spline"]
+
+
+# ----------------------------------------------------------------------------------------------
+# wave generator
+
+
+def offset_neutral_points(model, offset: float, n: int = 720):
+    """Points of the deformed neutral curve (theory.md section 3: ``(rho sin g, rho cos g)``,
+    major axis along +y) offset inward along its normal by ``offset``; clockwise, (n, 2)."""
+    g = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
+    rho, rp = model.rho(g), model.rho(g, 1)
+    s, c = np.sin(g), np.cos(g)
+    p = np.column_stack([rho * s, rho * c])
+    t = np.column_stack([rp * s + rho * c, rp * c - rho * s])
+    t /= np.hypot(t[:, 0], t[:, 1])[:, None]
+    outward = np.column_stack([-t[:, 1], t[:, 0]])
+    return p - offset * outward
+
+
+def _spline_error(curve, model, offset: float, n: int) -> float:
+    """Largest distance between the interpolating spline and the exact offset curve, at the
+    points half-way between the interpolation nodes (sampled)."""
+    from OCP.GeomAPI import GeomAPI_ProjectPointOnCurve
+    from OCP.gp import gp_Pnt
+
+    g = (np.arange(0, n, max(n // 90, 1)) + 0.5) * 2 * math.pi / n
+    rho, rp = model.rho(g), model.rho(g, 1)
+    s, c = np.sin(g), np.cos(g)
+    t = np.column_stack([rp * s + rho * c, rp * c - rho * s])
+    t /= np.hypot(t[:, 0], t[:, 1])[:, None]
+    q = np.column_stack([rho * s, rho * c]) + offset * np.column_stack([t[:, 1], -t[:, 0]])
+    err = 0.0
+    for x, y in q:
+        pr = GeomAPI_ProjectPointOnCurve(gp_Pnt(float(x), float(y), 0.0), curve)
+        err = max(err, pr.LowerDistance())
+    return err
+
+
+class WaveGeneratorCam(BasePartObject):
+    """The elliptical cam: the deformed neutral curve offset inward by the rim half-thickness
+    (ds) and the bearing's radial section, as a periodic B-spline through 720 exact points,
+    with a central bore; extruded once by the WG width (z = 0 .. width)."""
+
+    def __init__(self, analysis, dims, n: int = 720, mode=None):
+        model = analysis.kinematics.model
+        pts = offset_neutral_points(model, dims.cam_offset, n)
+        with K.kernel_step("wave generator cam (wave_generator.bearing_section, "
+                           "bore_diameter, width)"):
+            outer, curve = K.closed_spline_wire(pts, ccw=False)
+            face = K.planar_face(outer, [K.circle_wire(dims.bore_diameter / 2, ccw=False)])
+            solid = K.single_solid(K.prism(face, dims.width), "wave generator cam")
+        self.volume_brep = K.check_valid(solid, "wave generator cam")
+        self.spline_error = _spline_error(curve, model, dims.cam_offset, n)
+        self.major_radius = dims.cam_max_radius
+        self.minor_radius = dims.cam_min_radius
+        self.bore_radius = dims.bore_diameter / 2
+        self.width = dims.width
+        super().__init__(Solid(solid))
+        self.label = "wave_generator_cam"
+        self.color = COLORS["wave_generator"]
+
+
+class WaveGeneratorBearing(BasePartObject):
+    """The flexible bearing as a simple ring: from the cam out to the deformed FS bore (the
+    neutral curve offset inward by ds)."""
+
+    def __init__(self, analysis, dims, n: int = 720, mode=None):
+        model = analysis.kinematics.model
+        with K.kernel_step("wave generator bearing ring (wave_generator.bearing_section)"):
+            outer, _ = K.closed_spline_wire(offset_neutral_points(model, dims.offset_fs_bore, n),
+                                            ccw=False)
+            inner, _ = K.closed_spline_wire(offset_neutral_points(model, dims.cam_offset, n),
+                                            ccw=True)
+            face = K.planar_face(outer, [inner])
+            solid = K.single_solid(K.prism(face, dims.width), "wave generator bearing")
+        self.volume_brep = K.check_valid(solid, "wave generator bearing")
+        self.section = dims.bearing_section
+        super().__init__(Solid(solid))
+        self.label = "wave_generator_bearing"
+        self.color = COLORS["bearing"]
+
+
+def build_parts(analysis, dims, progress=None):
+    """Build the three parts; returns dict name -> build123d part (``wave_generator`` is a
+    Compound of cam and bearing ring when the ring is modelled)."""
+    import time
+
+    from build123d import Compound
+
+    say = progress or (lambda *_: None)
+    out = {}
+    t = time.perf_counter()
+    out["flexspline"] = Flexspline(analysis, dims.flexspline)
+    say(f"  flexspline: {out['flexspline'].z} teeth, valid, {time.perf_counter() - t:.2f} s")
+    t = time.perf_counter()
+    out["circular_spline"] = CircularSpline(analysis, dims.circular_spline)
+    say(f"  circular spline: {out['circular_spline'].z} teeth, valid, "
+        f"{time.perf_counter() - t:.2f} s")
+    t = time.perf_counter()
+    cam = WaveGeneratorCam(analysis, dims.wave_generator)
+    if dims.wave_generator.bearing_ring:
+        ring = WaveGeneratorBearing(analysis, dims.wave_generator)
+        wg = Compound(children=[cam, ring], label="wave_generator")
+    else:
+        wg = Compound(children=[cam], label="wave_generator")
+    wg.color = COLORS["wave_generator"]
+    wg.cam = cam
+    out["wave_generator"] = wg
+    say(f"  wave generator: cam{' + bearing ring' if dims.wave_generator.bearing_ring else ''}"
+        f", valid, {time.perf_counter() - t:.2f} s")
+    return out
