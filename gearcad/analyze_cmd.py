@@ -79,8 +79,8 @@ def summary(a: ConjugateAnalysis, agreement: float | None = None) -> str:
     lines += [f"  joint: {cs.gap_kind}" + (f", arcs miss by {cs.gap * um:.3f} um" if cs.gap else ""),
               f"  root circle R = {cs.root_radius:.5f} (FS tip path {cs.fs_tip_path_radius:.5f})"
               f"   tip circle R = {cs.tip_radius:.5f} (FS root path {cs.fs_root_path_radius:.5f})"]
-    dev = np.min([p.distance(cs.exact_points) for p in cs.flank_chain()], axis=0)
-    lines.append(f"  exact contact points to the fitted flank: max {dev.max() * um:.3f} um")
+    lines.append(f"  exact contact points to the fitted flank: max {cs.flank_deviation * um:.3f} um")
+    lines += [f"  warning: {w}" for w in cs.warnings]
     from .contact import contact_quantities
 
     cq = contact_quantities(a)

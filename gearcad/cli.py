@@ -11,13 +11,16 @@ import argparse
 import importlib
 import sys
 
-from .errors import GearcadError
+from .errors import BuildError, GearcadError, SolveError
+
+PREFIX = {SolveError: "solve failed", BuildError: "build failed"}
 
 SUBCOMMANDS = {
     "analyze": ("gearcad.analyze_cmd", "conjugate analysis: summary, JSON and plot"),
     "build": ("gearcad.solids.build_cmd", "solids: STEP, STL, DXF and design.json"),
     "check": ("gearcad.check_cmd", "meshing checks: interference, backlash, report"),
     "run": ("gearcad.run_cmd", "the main job: analysis, solids and checks into out/<name>/"),
+    "family": ("gearcad.family_cmd", "a whole gear family from a family template, in parallel"),
 }
 
 
@@ -53,7 +56,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args._run(args) or 0)
     except GearcadError as exc:
-        print(f"gearcad: error: {exc}", file=sys.stderr)
+        kind = next((v for k, v in PREFIX.items() if isinstance(exc, k)), "error")
+        print(f"gearcad: {kind}: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("gearcad: interrupted", file=sys.stderr)

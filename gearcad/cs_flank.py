@@ -25,7 +25,13 @@ from .errors import DesignError, SolveError
 from .fitting import CircleFit, fit_circle
 from .geometry2d import Arc, Line, mirror_chain, rotate_chain
 
-MAX_ARC_GAP = 2e-3   # mm: default limit on the miss between the two fitted arcs (see below)
+MAX_ARC_GAP = 1e-2    # mm: default limit on the miss between the two fitted arcs. The arcs
+#                       are extrapolated beyond their points into the transition zone, so
+#                       they miss by about 1 um on the reference design (the published arcs by
+#                       0.87 um, ours by 1.14 um) and by a few um on other ratios; the common
+#                       tangent bridges that G1. What matters is the flank's distance from
+#                       the exact conjugate (``flank_deviation``), reported and warned about.
+FLANK_DEVIATION_WARN = 1e-3  # mm
 
 
 @dataclass(frozen=True)
@@ -46,6 +52,26 @@ class CSFlank:
     gap_kind: str                 # "crossing" | "common tangent" | "single arc"
     exact_points: np.ndarray      # contact points ordered from the root circle to the tip circle
     z2: int
+
+    @property
+    def flank_deviation(self) -> float:
+        """Largest distance of the exact contact points from the fitted flank chain, mm."""
+        return float(np.max(np.min([p.distance(self.exact_points) for p in self.flank_chain()],
+                                   axis=0)))
+
+    @property
+    def warnings(self) -> list[str]:
+        out = []
+        dev = self.flank_deviation
+        if dev > FLANK_DEVIATION_WARN:
+            out.append(f"the fitted CS flank is {dev * 1e3:.2f} um from the exact conjugate "
+                       f"(over {FLANK_DEVIATION_WARN * 1e3:.0f} um): consider the exact-spline CS")
+        for name, fit in (("concave", self.concave), ("convex", self.convex)):
+            if fit is not None and fit.n_points < 10:
+                out.append(f"the CS {name} arc is fitted to only {fit.n_points} contact points")
+            if fit is not None and fit.ill_conditioned:
+                out.append(f"the CS {name} arc fit is ill-conditioned (cond {fit.cond:.0f})")
+        return out
 
     @property
     def tooth_space_angle(self) -> float:
@@ -80,7 +106,8 @@ class CSFlank:
              "fs_root_path_radius": self.fs_root_path_radius,
              "p_root": list(self.p_root), "p_concave_end": list(self.p_concave_end),
              "p_convex_start": list(self.p_convex_start), "p_tip": list(self.p_tip),
-             "arc_gap": self.gap, "arc_gap_kind": self.gap_kind}
+             "arc_gap": self.gap, "arc_gap_kind": self.gap_kind,
+             "flank_deviation": self.flank_deviation, "warnings": self.warnings}
         return d
 
 

@@ -98,7 +98,7 @@ CORE_SECTIONS: dict[str, dict[str, Key]] = {
         "tip_radius": Key(float, required=False, default=None, check=positive,
                           doc="CS tip circle radius, mm (default: lowest contact point of the "
                               "CS convex flank)"),
-        "max_arc_gap": Key(float, required=False, default=2e-3, check=positive,
+        "max_arc_gap": Key(float, required=False, default=1e-2, check=positive,
                            doc="largest miss between the fitted concave and convex arcs that "
                                "is bridged by their common tangent, mm"),
     },
