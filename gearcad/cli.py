@@ -11,9 +11,10 @@ import argparse
 import importlib
 import sys
 
-from .errors import BuildError, GearcadError, SolveError
+from .errors import BuildError, DesignError, GearcadError, SolveError
 
-PREFIX = {SolveError: "solve failed", BuildError: "build failed"}
+# failure tags (as in the stability runs of style.md); written to $GEARCAD_STATUS_FILE if set
+TAGS = ((DesignError, "INVALID_INPUT"), (SolveError, "SOLVE_FAILED"), (BuildError, "NOT_SOLID"))
 
 SUBCOMMANDS = {
     "analyze": ("gearcad.analyze_cmd", "conjugate analysis: summary, JSON and plot"),
@@ -43,6 +44,17 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _write_status(exc: GearcadError) -> None:
+    import json
+    import os
+
+    path = os.environ.get("GEARCAD_STATUS_FILE")
+    if path:
+        tag = next((t for cls, t in TAGS if isinstance(exc, cls)), "FAILED")
+        with open(path, "w", encoding="utf-8") as fh:
+            json.dump({"status": tag, "message": str(exc)}, fh)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
@@ -56,8 +68,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args._run(args) or 0)
     except GearcadError as exc:
-        kind = next((v for k, v in PREFIX.items() if isinstance(exc, k)), "error")
-        print(f"gearcad: {kind}: {exc}", file=sys.stderr)
+        print(f"gearcad: error: {exc}", file=sys.stderr)
+        _write_status(exc)
         return 2
     except KeyboardInterrupt:
         print("gearcad: interrupted", file=sys.stderr)

@@ -54,16 +54,11 @@ def _member_command(toml_path: Path, out_root: Path, args) -> list[str]:
     return cmd
 
 
-def _tag(rc: int, stderr: str) -> str:
+def _tag(rc: int, status_file: Path) -> str:
     if rc == 0:
         return "OK"
-    if rc == 2:
-        line = stderr.strip().splitlines()[-1] if stderr.strip() else ""
-        if line.startswith("gearcad: solve failed"):
-            return "SOLVE_FAILED"
-        if line.startswith("gearcad: build failed"):
-            return "NOT_SOLID"
-        return "INVALID_INPUT"
+    if rc == 2 and status_file.is_file():
+        return json.loads(status_file.read_text()).get("status", "FAILED")
     return "CRASH"
 
 
@@ -73,10 +68,14 @@ def run_member(member, out_root: Path, args) -> dict:
                       + tomli_w.dumps(member.raw))
     t0 = time.perf_counter()
     log_path = out_root / f"{member.name}.log"
+    status_file = out_root / f".{member.name}.status.json"
+    status_file.unlink(missing_ok=True)
+    env = dict(os.environ, GEARCAD_STATUS_FILE=str(status_file))
     try:
         proc = subprocess.run(_member_command(toml_path, out_root, args), capture_output=True,
-                              text=True, timeout=args.timeout)
-        status = _tag(proc.returncode, proc.stderr)
+                              text=True, timeout=args.timeout, env=env)
+        status = _tag(proc.returncode, status_file)
+        status_file.unlink(missing_ok=True)
         log = proc.stdout + proc.stderr
         message = proc.stderr.strip().splitlines()[-1] if proc.returncode else ""
     except subprocess.TimeoutExpired as exc:
