@@ -120,8 +120,13 @@ def analyze(design: Design, principle: str = "exact", theory: str = "envelope",
     fs_root = tooth_point_path_radius(kin, profile.D)
     root_radius = fs_tip + design.root_clearance
     free = ~covered & (roots.radius <= root_radius)
+    # CS concave flank: region 1 of the FS convex arc. CS convex flank: region 2; where a
+    # design has no region-2 contact, the conjugate of the FS concave arc in region 1 forms the
+    # lower flank instead (the FS tangent's conjugate is the transition in both cases).
     concave_m = free & (roots.branch == 1) & (roots.segment == 0)
     convex_m = free & (roots.branch == 2)
+    if convex_m.sum() < 3:
+        convex_m = free & (roots.branch == 1) & (roots.segment == 2)
     if concave_m.sum() < 3:
         raise SolveError(f"{design.name}: fewer than 3 contact points on the CS concave flank "
                          f"(region 1 of the FS convex arc); the tooth does not mesh")
