@@ -212,3 +212,15 @@ def test_random_designs_fail_only_cleanly(reference_design):
         except GearcadError:
             pass
     assert ok >= 6
+
+
+def test_design_without_region_two_contact(reference_design):
+    """With 10 % more deformation region 2 never touches; the CS convex flank is then the
+    region-1 conjugate of the FS concave arc, and the fitted flank still follows the exact
+    conjugate closely."""
+    a = analyze(replace(reference_design, w0=reference_design.w0 * 1.1), "exact", "envelope",
+                401)
+    assert not (a.contact & (a.roots.branch == 2)).any()
+    assert a.cs.convex is not None
+    assert a.cs.flank_deviation < 0.1e-3
+    assert a.cs.tip_radius > a.cs.fs_root_path_radius
