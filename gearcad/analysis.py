@@ -100,6 +100,17 @@ def tooth_point_path_radius(kin: Kinematics, point, cells: int = 4001) -> float:
     return float(np.hypot(r2[:, 0], r2[:, 1]).max())
 
 
+def flank_masks(roots: Roots, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Which contact points make each CS arc. Concave: region 1 of the FS convex arc. Convex:
+    region 2; where a design has no region-2 contact, the region-1 conjugate of the FS concave
+    arc forms the lower flank instead (the FS tangent's conjugate is the transition)."""
+    concave = free & (roots.branch == 1) & (roots.segment == 0)
+    convex = free & (roots.branch == 2)
+    if convex.sum() < 3:
+        convex = free & (roots.branch == 1) & (roots.segment == 2)
+    return concave, convex
+
+
 def analyze(design: Design, principle: str = "exact", theory: str = "envelope",
             samples: int = 1001, cells: int | None = None) -> ConjugateAnalysis:
     if samples < 11:
@@ -120,13 +131,7 @@ def analyze(design: Design, principle: str = "exact", theory: str = "envelope",
     fs_root = tooth_point_path_radius(kin, profile.D)
     root_radius = fs_tip + design.root_clearance
     free = ~covered & (roots.radius <= root_radius)
-    # CS concave flank: region 1 of the FS convex arc. CS convex flank: region 2; where a
-    # design has no region-2 contact, the conjugate of the FS concave arc in region 1 forms the
-    # lower flank instead (the FS tangent's conjugate is the transition in both cases).
-    concave_m = free & (roots.branch == 1) & (roots.segment == 0)
-    convex_m = free & (roots.branch == 2)
-    if convex_m.sum() < 3:
-        convex_m = free & (roots.branch == 1) & (roots.segment == 2)
+    concave_m, convex_m = flank_masks(roots, free)
     if concave_m.sum() < 3:
         raise SolveError(f"{design.name}: fewer than 3 contact points on the CS concave flank "
                          f"(region 1 of the FS convex arc); the tooth does not mesh")

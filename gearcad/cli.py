@@ -21,6 +21,7 @@ SUBCOMMANDS = {
     "build": ("gearcad.solids.build_cmd", "solids: STEP, STL, DXF and design.json"),
     "check": ("gearcad.check_cmd", "meshing checks: interference, backlash, report"),
     "run": ("gearcad.run_cmd", "the main job: analysis, solids and checks into out/<name>/"),
+    "sensitivity": ("gearcad.sensitivity_cmd", "how the CS flank moves with tooth tolerances"),
     "family": ("gearcad.family_cmd", "a whole gear family from a family template, in parallel"),
 }
 

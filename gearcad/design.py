@@ -107,9 +107,9 @@ CORE_SECTIONS: dict[str, dict[str, Key]] = {
 
 def _extra_sections() -> dict[str, dict[str, Key]]:
     """Key tables contributed by other layers (part dimensions, contact, checks)."""
-    from . import contact, part_dims
+    from . import contact, part_dims, sensitivity
 
-    return {**part_dims.SECTIONS, "contact": contact.SECTION}
+    return {**part_dims.SECTIONS, "contact": contact.SECTION, "tolerances": sensitivity.SECTION}
 
 
 def all_sections() -> dict[str, dict[str, Key]]:
