@@ -75,3 +75,14 @@ def test_derive_offsets_switch(reference_path, tmp_path):
     d = json.loads(js.read_text())["derived"]
     assert abs(d["tangency_residual"]) < 1e-14
     assert abs(d["g1_report"]["given_tangency_residual"]) > 1e-5
+
+
+def test_outputs_are_readable_like_ordinary_files(run_analyze):
+    import os
+    import stat
+
+    _, js, png = run_analyze
+    mask = os.umask(0)
+    os.umask(mask)
+    for f in (js, png):
+        assert stat.S_IMODE(f.stat().st_mode) == 0o666 & ~mask
