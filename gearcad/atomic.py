@@ -54,6 +54,8 @@ def _jsonable(o):
         return o.item()
     if isinstance(o, np.bool_):
         return bool(o)
+    if isinstance(o, Path):
+        return str(o)
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
