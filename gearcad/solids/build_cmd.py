@@ -84,7 +84,8 @@ def design_record(design, analysis, dims, parts, checks, files, stl_tol, timings
     cam = parts["wave_generator"].cam
     solids["wave_generator"].update(cam_major_radius=cam.major_radius,
                                     cam_minor_radius=cam.minor_radius,
-                                    cam_spline_max_error_mm=cam.spline_error)
+                                    cam_profile_max_error_mm=cam.profile_error,
+                                    cam_arcs=len(cam.pieces))
     return {
         "name": design.name,
         "units": {"length": "mm", "angle": "rad (keys ending _deg: degrees)"},
@@ -109,6 +110,12 @@ def design_record(design, analysis, dims, parts, checks, files, stl_tol, timings
         "files": sorted(files),
         "timings_s": timings,
     }
+
+
+def _umask() -> int:
+    m = os.umask(0o022)
+    os.umask(m)
+    return m
 
 
 def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
@@ -148,7 +155,7 @@ def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
             for name in ("flexspline", "circular_spline", "wave_generator"):
                 E.export_step(parts[name], tmp / f"{name}.step")
                 written[f"{name}.step"] = out_dir / f"{name}.step"
-            E.export_step(E.assembly(parts), tmp / "assembly.step")
+            E.export_step(E.assembly(parts), tmp / "assembly.step", pcurves=False)
             written["assembly.step"] = out_dir / "assembly.step"
             timings["step"] = time.perf_counter() - t
             say(f"  STEP: 3 parts + assembly, {timings['step']:.2f} s")
@@ -158,8 +165,16 @@ def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
                      "circular_spline": (dims.circular_spline.r_tip - 1e-6,
                                          dims.circular_spline.r_root + 1e-6),
                      "wave_generator": None}
-            for name, band in bands.items():
-                E.export_stl(parts[name], tmp / f"{name}.stl", band, fine, coarse)
+            bodies = {"flexspline": parts["flexspline"],
+                      "circular_spline": parts["circular_spline"],
+                      "wave_generator": parts["wave_generator"].cam}
+            if getattr(parts["wave_generator"], "bearing", None) is not None:
+                # its own file: cam and ring share the cam surface, one mesh would not be
+                # a closed manifold
+                bodies["wave_generator_bearing"] = parts["wave_generator"].bearing
+                bands["wave_generator_bearing"] = None
+            for name, body in bodies.items():
+                E.export_stl(body, tmp / f"{name}.stl", bands[name], fine, coarse)
                 written[f"{name}.stl"] = out_dir / f"{name}.stl"
             timings["stl"] = time.perf_counter() - t
             say(f"  STL: flank tolerance {fine:g} mm, body {coarse:g} mm, "
@@ -176,7 +191,9 @@ def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
                             (fine, coarse, E.STL_ANGULAR_TOLERANCE), timings)
         write_json(tmp / "design.json", rec)
         out_dir.mkdir(parents=True, exist_ok=True)
+        mode = 0o666 & ~_umask()
         for name, final in written.items():
+            os.chmod(tmp / name, mode)
             os.replace(tmp / name, final)
     except KeyboardInterrupt:
         raise

@@ -137,6 +137,11 @@ def flexspline_dims(design: Design, profile: ToothProfile) -> FlexsplineDims:
     th = _or(p.get("hub_thickness"), 0.08 * d1)
     r_out = r_bore + tw
     ro = rf + 0.5 * (tw + td)
+    straight = L - td - rf - b
+    if straight <= 0:
+        _fail(sec, "length", L, f"leaves no straight wall between the rim and the fillet: must "
+                                f"exceed {b + td + rf:.4g} mm (face_width + diaphragm_thickness "
+                                f"+ fillet_radius)")
     if kind == "cup":
         hd = _or(p.get("hub_diameter"), 0.4 * d1)
         hb = _or(p.get("hub_bore_diameter"), 0.16 * d1)
@@ -166,11 +171,6 @@ def flexspline_dims(design: Design, profile: ToothProfile) -> FlexsplineDims:
         if L - th <= b:
             _fail(sec, "hub_thickness", th, f"the flange reaches down to the toothed rim: at "
                                             f"most {L - b:.4g} mm (length - face_width)")
-    straight = L - td - rf - b
-    if straight <= 0:
-        _fail(sec, "length", L, f"leaves no straight wall between the rim and the fillet: must "
-                                f"exceed {b + td + rf:.4g} mm (face_width + diaphragm_thickness "
-                                f"+ fillet_radius)")
     if L - ro <= b:
         _fail(sec, "fillet_radius", rf, f"the outer bend (radius {ro:.4g}) reaches the rim")
     n = p.get("bolt_count", 8)

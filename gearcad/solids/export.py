@@ -35,11 +35,14 @@ STL_ANGULAR_TOLERANCE = 0.1  # rad
 # STEP
 
 
-def export_step(shape, path) -> Path:
+def export_step(shape, path, pcurves: bool = True) -> Path:
+    """STEP AP214 with names and colours. Part files carry the p-curves (2D parameter-space
+    curves of every edge; some CAM readers want them); the assembly, a viewing file, is
+    written without them (half the time)."""
     from build123d import export_step as _export
 
     with atomic_path(path) as tmp:
-        if not _export(shape, str(tmp), timestamp="2000-01-01T00:00:00"):
+        if not _export(shape, str(tmp), write_pcurves=pcurves, timestamp="2000-01-01T00:00:00"):
             raise BuildError(f"{Path(path).name}: the STEP writer failed")
     return Path(path)
 
@@ -85,38 +88,90 @@ def tooth_faces(shape, r_lo: float, r_hi: float):
     return out
 
 
+def extrusion_faces(shape):
+    """Faces swept by a straight extrusion of a spline (the cam and bearing flanks)."""
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+    from OCP.GeomAbs import GeomAbs_SurfaceOfExtrusion
+    from OCP.TopAbs import TopAbs_FACE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    out = []
+    ex = TopExp_Explorer(shape, TopAbs_FACE)
+    while ex.More():
+        f = TopoDS.Face(ex.Current())
+        ex.Next()
+        if BRepAdaptor_Surface(f).GetType() == GeomAbs_SurfaceOfExtrusion:
+            out.append(f)
+    return out
+
+
 def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
-         coarse_tol: float = STL_BODY_TOLERANCE, angular: float = STL_ANGULAR_TOLERANCE):
-    """Two-level tessellation in place (see the module docstring)."""
+         coarse_tol: float = STL_BODY_TOLERANCE, angular: float = STL_ANGULAR_TOLERANCE,
+         ruled_faces=()):
+    """Two-level tessellation in place (see the module docstring). ``fine_faces`` (tooth
+    faces) and ``ruled_faces`` (spline extrusions) are straight along the axis: they are meshed
+    from their boundary nodes only (no interior vertices), first, and the rest of the part
+    reuses their edge discretisation."""
     from OCP.BRep import BRep_Builder
     from OCP.BRepMesh import BRepMesh_IncrementalMesh
     from OCP.BRepTools import BRepTools
-    from OCP.TopoDS import TopoDS_Compound
-
     from OCP.IMeshTools import IMeshTools_MeshAlgoType, IMeshTools_Parameters
     from OCP.Message import Message_ProgressRange
+    from OCP.TopoDS import TopoDS_Compound
 
-    def params(deflection):
+    def params(deflection, algo, interior=True):
         p = IMeshTools_Parameters()
         p.Deflection = deflection
         p.Angle = angular
         p.Relative = False
         p.InParallel = False
-        # Delabella triangulates the long-boundary planar caps far faster than Watson
-        p.MeshAlgo = IMeshTools_MeshAlgoType.IMeshTools_MeshAlgoType_Delabella
+        p.MeshAlgo = algo
+        p.InternalVerticesMode = interior
+        p.ControlSurfaceDeflection = interior
         return p
 
-    BRepTools.Clean_s(shape)
-    if fine_faces:
+    def compound(faces):
         comp = TopoDS_Compound()
         bld = BRep_Builder()
         bld.MakeCompound(comp)
-        for f in fine_faces:
+        for f in faces:
             bld.Add(comp, f)
-        BRepMesh_IncrementalMesh(comp, params(fine_tol), Message_ProgressRange())
-    m = BRepMesh_IncrementalMesh(shape, params(max(coarse_tol, fine_tol)), Message_ProgressRange())
-    if not m.IsDone():
-        raise BuildError("the tessellation failed")
+        return comp
+
+    # Delabella triangulates the long-boundary planar caps of the toothed parts far faster
+    # than Watson, but has been seen to give up on a face (the cam cap); then the whole part
+    # is meshed again with Watson. A face without triangulation is an error, never a hole.
+    coarse = max(coarse_tol, fine_tol)
+    for algo in (IMeshTools_MeshAlgoType.IMeshTools_MeshAlgoType_Delabella,
+                 IMeshTools_MeshAlgoType.IMeshTools_MeshAlgoType_Watson):
+        BRepTools.Clean_s(shape)
+        if fine_faces:
+            BRepMesh_IncrementalMesh(compound(fine_faces), params(fine_tol, algo, False),
+                                     Message_ProgressRange())
+        if ruled_faces:
+            BRepMesh_IncrementalMesh(compound(ruled_faces), params(coarse, algo, False),
+                                     Message_ProgressRange())
+        BRepMesh_IncrementalMesh(shape, params(coarse, algo), Message_ProgressRange())
+        if _all_faces_meshed(shape):
+            return
+    raise BuildError("the tessellation left a face without triangles")
+
+
+def _all_faces_meshed(shape) -> bool:
+    from OCP.BRep import BRep_Tool
+    from OCP.TopAbs import TopAbs_FACE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopLoc import TopLoc_Location
+    from OCP.TopoDS import TopoDS
+
+    ex = TopExp_Explorer(shape, TopAbs_FACE)
+    while ex.More():
+        tri = BRep_Tool.Triangulation_s(TopoDS.Face(ex.Current()), TopLoc_Location())
+        if tri is None or tri.NbTriangles() == 0:
+            return False
+        ex.Next()
+    return True
 
 
 def export_stl(part, path, band=None, fine_tol: float = STL_FLANK_TOLERANCE,
@@ -126,7 +181,7 @@ def export_stl(part, path, band=None, fine_tol: float = STL_FLANK_TOLERANCE,
 
     shape = part.wrapped
     faces = tooth_faces(shape, *band) if band else []
-    mesh(shape, faces, fine_tol, coarse_tol)
+    mesh(shape, faces, fine_tol, coarse_tol, ruled_faces=extrusion_faces(shape))
     w = StlAPI_Writer()
     w.ASCIIMode = False
     with atomic_path(path) as tmp:

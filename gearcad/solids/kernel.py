@@ -120,20 +120,6 @@ def circle_wire(radius: float, center=(0.0, 0.0), ccw: bool = True, z: float = 0
     return wire_from_edges([e])
 
 
-def closed_spline_wire(points, ccw: bool = True, z: float = 0.0):
-    """A periodic interpolating B-spline through (N, 2) points (the WG cam)."""
-    pts = list(points) if ccw else list(points)[::-1]
-    arr = HArray1_gp_Pnt(1, len(pts))
-    for j, q in enumerate(pts):
-        arr.SetValue(j + 1, _pnt(q, z))
-    interp = GeomAPI_Interpolate(arr, True, 1e-9)
-    interp.Perform()
-    if not interp.IsDone():
-        raise BuildError("periodic spline interpolation failed")
-    e = BRepBuilderAPI_MakeEdge(interp.Curve()).Edge()
-    return wire_from_edges([e]), interp.Curve()
-
-
 def planar_face(outer, holes=(), z: float = 0.0):
     """Face in the plane z bounded by ``outer`` (counter-clockwise) with clockwise holes."""
     mk = BRepBuilderAPI_MakeFace(gp_Pln(gp_Pnt(0, 0, z), _Z), outer, True)
@@ -242,7 +228,7 @@ def volume(shape: TopoDS_Shape) -> float:
 
 
 def check_valid(shape, what: str):
-    if not BRepCheck_Analyzer(shape).IsValid():
+    if not BRepCheck_Analyzer(shape, True, True).IsValid():
         raise BuildError(f"{what}: the solid fails the kernel's validity check (is_valid)")
     v = volume(shape)
     if not v > 0:

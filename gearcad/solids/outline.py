@@ -247,3 +247,92 @@ def signed_area(pieces: list[Piece]) -> float:
             area += 0.5 * float(np.sum(pts[:-1, 0] * pts[1:, 1] - pts[1:, 0] * pts[:-1, 1]))
             area -= 0.5 * (p.start[0] * p.end[1] - p.end[0] * p.start[1])
     return area
+
+
+# ----------------------------------------------------------------------------------------------
+# the wave-generator cam: the offset neutral curve as G1 biarcs
+
+
+def offset_curve(model, offset: float):
+    """Point and unit tangent functions of the deformed neutral curve (theory.md section 3:
+    ``(rho sin g, rho cos g)``, major axis along +y, g clockwise) offset inward by ``offset``
+    along its normal. The offset curve's tangent is the neutral curve's."""
+    def tangent(g):
+        g = np.asarray(g, float)
+        rho, rp = model.rho(g), model.rho(g, 1)
+        s, c = np.sin(g), np.cos(g)
+        t = np.stack([rp * s + rho * c, rp * c - rho * s], axis=-1)
+        return t / np.linalg.norm(t, axis=-1, keepdims=True)
+
+    def point(g):
+        g = np.asarray(g, float)
+        rho = model.rho(g)
+        t = tangent(g)
+        outward = np.stack([-t[..., 1], t[..., 0]], axis=-1)
+        return np.stack([rho * np.sin(g), rho * np.cos(g)], axis=-1) - offset * outward
+    return point, tangent
+
+
+def _arc_from(p, t, q):
+    """The arc (or line) leaving p along t and ending at q."""
+    d = np.subtract(q, p)
+    n = np.array([-t[1], t[0]])
+    den = 2 * float(n @ d)
+    if abs(den) < 1e-14 * float(d @ d) ** 0.5:
+        return Line(tuple(p), tuple(q))
+    r = float(d @ d) / den
+    c = np.asarray(p) + r * n
+    return Arc((float(c[0]), float(c[1])), abs(r), (float(p[0]), float(p[1])),
+               (float(q[0]), float(q[1])))
+
+
+def biarc(p0, t0, p1, t1):
+    """Two arcs from p0 (tangent t0) to p1 (tangent t1), G1 at the joint (equal tangent
+    lengths)."""
+    v = np.subtract(p1, p0)
+    tt = np.add(t0, t1)
+    den = 2 * (1 - float(np.dot(t0, t1)))
+    vt = float(v @ tt)
+    if den < 1e-14:
+        a = float(v @ v) / (4 * float(v @ t1))
+    else:
+        a = (-vt + math.sqrt(vt * vt + den * float(v @ v))) / den
+    q0 = np.asarray(p0) + a * np.asarray(t0)
+    q1 = np.asarray(p1) - a * np.asarray(t1)
+    pm = 0.5 * (q0 + q1)
+    tm = (q1 - q0) / np.hypot(*(q1 - q0))
+    first = _arc_from(p0, t0, pm)
+    second = _arc_from(p1, -np.asarray(t1), pm).reversed()
+    del tm
+    return [first, second]
+
+
+def biarc_outline(point, tangent, g0: float, g1: float, tol: float, n0: int = 64,
+                  max_depth: int = 12) -> tuple[list[Piece], float]:
+    """A closed G1 chain of arcs through ``point(g)``, g from g0 to g1 (= g0 + period),
+    subdividing every interval until the exact curve lies within ``tol`` of its biarc.
+    Returns the pieces (all joints smooth) and the largest deviation found."""
+    out: list = []
+    worst = 0.0
+    probe = np.linspace(0.0, 1.0, 9)[1:-1]
+
+    def fit(ga, gb, pa, ta, pb, tb, depth):
+        nonlocal worst
+        arcs = biarc(pa, ta, pb, tb)
+        q = point(ga + probe * (gb - ga))
+        err = float(np.min([a.distance(q) for a in arcs], axis=0).max())
+        if err > tol and depth < max_depth:
+            gm = 0.5 * (ga + gb)
+            pm, tm = point(gm), tangent(gm)
+            fit(ga, gm, pa, ta, pm, tm, depth + 1)
+            fit(gm, gb, pm, tm, pb, tb, depth + 1)
+            return
+        worst = max(worst, err)
+        out.extend(arcs)
+
+    g = np.linspace(g0, g1, n0 + 1)
+    P, T = point(g), tangent(g)
+    P[-1], T[-1] = P[0], T[0]        # close exactly
+    for i in range(n0):
+        fit(g[i], g[i + 1], P[i], T[i], P[i + 1], T[i + 1], 0)
+    return [Piece(a, True) for a in out], worst

@@ -23,10 +23,9 @@ import math
 import numpy as np
 from build123d import BaseLineObject, BasePartObject, BaseSketchObject, Color, Face, Solid, Wire
 
-from ..errors import BuildError
 from . import kernel as K
-from .outline import (check_outline, cs_outline, cs_space_pieces, fs_kink_tol, fs_outline,
-                      fs_tooth_pieces, signed_area)
+from .outline import (biarc_outline, check_outline, cs_outline, cs_space_pieces, fs_kink_tol,
+                      fs_outline, fs_tooth_pieces, offset_curve, signed_area)
 
 COLORS = {"flexspline": Color(0.72, 0.74, 0.78), "circular_spline": Color(0.35, 0.38, 0.45),
           "wave_generator": Color(0.85, 0.55, 0.20), "bearing": Color(0.55, 0.70, 0.85)}
@@ -65,8 +64,10 @@ class FlexsplinePlan(BaseSketchObject):
         pieces = fs_outline(analysis.profile, d.r_m, d.z1)
         self.outline_check = check_outline(pieces, "flexspline outline (tooth.* keys)",
                                            fs_kink_tol(d))
+        area = signed_area(pieces)
+        ccw = pieces if area > 0 else K.reverse_pieces(pieces)
         with K.kernel_step("flexspline plan (tooth.*, flexspline.face_width)"):
-            outer = K.outline_wire(_ccw(pieces))
+            outer = K.outline_wire(ccw)
             bore = K.circle_wire(dims.r_bore, ccw=False)
             face = K.planar_face(outer, [bore])
         self.pieces = pieces
@@ -77,18 +78,19 @@ class FlexsplinePlan(BaseSketchObject):
         self.root_radius = dims.r_root
         self.tip_radius = dims.r_tip
         self.bore_radius = dims.r_bore
-        self.outline_area = signed_area(_ccw(pieces)) - math.pi * dims.r_bore**2
+        self.outline_area = abs(area) - math.pi * dims.r_bore**2
         super().__init__(Face(face))
 
 
 class FlexsplineRim(BasePartObject):
     """The toothed rim alone: the FS plan extruded once by the face width."""
 
-    def __init__(self, analysis, dims, mode=None):
+    def __init__(self, analysis, dims, check: bool = True, mode=None):
         plan = FlexsplinePlan(analysis, dims)
         with K.kernel_step("flexspline rim (flexspline.face_width)"):
             solid = K.single_solid(K.prism(plan.wrapped, dims.face_width), "flexspline rim")
-        self.volume_brep = K.check_valid(solid, "flexspline rim")
+        # inside Flexspline the fused part is checked instead (check=False)
+        self.volume_brep = K.check_valid(solid, "flexspline rim") if check else None
         self.plan = plan
         for k in ("z", "module", "pitch_radius", "neutral_radius", "root_radius", "tip_radius",
                   "bore_radius", "outline_check"):
@@ -137,7 +139,7 @@ class Flexspline(BasePartObject):
 
     def __init__(self, analysis, dims, mode=None):
         f = dims
-        rim = FlexsplineRim(analysis, f)
+        rim = FlexsplineRim(analysis, f, check=False)
         keys = ("flexspline.length, wall_thickness, fillet_radius, diaphragm_thickness, "
                 "hub_*")
         with K.kernel_step(f"flexspline body ({keys})"):
@@ -229,53 +231,36 @@ class CircularSpline(BasePartObject):
 # wave generator
 
 
-def offset_neutral_points(model, offset: float, n: int = 720):
-    """Points of the deformed neutral curve (theory.md section 3: ``(rho sin g, rho cos g)``,
-    major axis along +y) offset inward along its normal by ``offset``; clockwise, (n, 2)."""
-    g = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
-    rho, rp = model.rho(g), model.rho(g, 1)
-    s, c = np.sin(g), np.cos(g)
-    p = np.column_stack([rho * s, rho * c])
-    t = np.column_stack([rp * s + rho * c, rp * c - rho * s])
-    t /= np.hypot(t[:, 0], t[:, 1])[:, None]
-    outward = np.column_stack([-t[:, 1], t[:, 0]])
-    return p - offset * outward
+CAM_TOLERANCE = 1e-6   # mm: largest distance of the exact offset curve from its biarcs
 
 
-def _spline_error(curve, model, offset: float, n: int) -> float:
-    """Largest distance between the interpolating spline and the exact offset curve, at the
-    points half-way between the interpolation nodes (sampled)."""
-    from OCP.GeomAPI import GeomAPI_ProjectPointOnCurve
-    from OCP.gp import gp_Pnt
-
-    g = (np.arange(0, n, max(n // 90, 1)) + 0.5) * 2 * math.pi / n
-    rho, rp = model.rho(g), model.rho(g, 1)
-    s, c = np.sin(g), np.cos(g)
-    t = np.column_stack([rp * s + rho * c, rp * c - rho * s])
-    t /= np.hypot(t[:, 0], t[:, 1])[:, None]
-    q = np.column_stack([rho * s, rho * c]) + offset * np.column_stack([t[:, 1], -t[:, 0]])
-    err = 0.0
-    for x, y in q:
-        pr = GeomAPI_ProjectPointOnCurve(gp_Pnt(float(x), float(y), 0.0), curve)
-        err = max(err, pr.LowerDistance())
-    return err
+def cam_outline(model, offset: float, tol: float = CAM_TOLERANCE):
+    """The deformed neutral curve offset inward by ``offset``, as a closed G1 chain of arcs
+    (biarcs, subdivided until the exact offset curve lies within ``tol``), counter-clockwise;
+    returns (pieces, largest deviation)."""
+    point, tangent = offset_curve(model, offset)
+    pieces, err = biarc_outline(point, tangent, 0.0, 2 * math.pi, tol)
+    return _ccw(pieces), err
 
 
 class WaveGeneratorCam(BasePartObject):
     """The elliptical cam: the deformed neutral curve offset inward by the rim half-thickness
-    (ds) and the bearing's radial section, as a periodic B-spline through 720 exact points,
-    with a central bore; extruded once by the WG width (z = 0 .. width)."""
+    (ds) and the bearing's radial section, as G1 arcs within 1 um of the exact offset curve
+    (no splines, so the cam mesh and STEP stay light), with a central bore; extruded once by
+    the WG width (z = 0 .. width). Major axis along +y."""
 
-    def __init__(self, analysis, dims, n: int = 720, mode=None):
+    def __init__(self, analysis, dims, mode=None):
         model = analysis.kinematics.model
-        pts = offset_neutral_points(model, dims.cam_offset, n)
+        pieces, err = cam_outline(model, dims.cam_offset)
+        self.outline_check = check_outline(pieces, "wave generator cam outline")
         with K.kernel_step("wave generator cam (wave_generator.bearing_section, "
                            "bore_diameter, width)"):
-            outer, curve = K.closed_spline_wire(pts, ccw=False)
+            outer = K.outline_wire(pieces)
             face = K.planar_face(outer, [K.circle_wire(dims.bore_diameter / 2, ccw=False)])
             solid = K.single_solid(K.prism(face, dims.width), "wave generator cam")
         self.volume_brep = K.check_valid(solid, "wave generator cam")
-        self.spline_error = _spline_error(curve, model, dims.cam_offset, n)
+        self.profile_error = err
+        self.pieces = pieces
         self.major_radius = dims.cam_max_radius
         self.minor_radius = dims.cam_min_radius
         self.bore_radius = dims.bore_diameter / 2
@@ -289,16 +274,18 @@ class WaveGeneratorBearing(BasePartObject):
     """The flexible bearing as a simple ring: from the cam out to the deformed FS bore (the
     neutral curve offset inward by ds)."""
 
-    def __init__(self, analysis, dims, n: int = 720, mode=None):
+    def __init__(self, analysis, dims, mode=None):
         model = analysis.kinematics.model
+        outer_p, e1 = cam_outline(model, dims.offset_fs_bore)
+        inner_p, e2 = cam_outline(model, dims.cam_offset)
+        check_outline(outer_p, "wave generator bearing outline")
         with K.kernel_step("wave generator bearing ring (wave_generator.bearing_section)"):
-            outer, _ = K.closed_spline_wire(offset_neutral_points(model, dims.offset_fs_bore, n),
-                                            ccw=False)
-            inner, _ = K.closed_spline_wire(offset_neutral_points(model, dims.cam_offset, n),
-                                            ccw=True)
+            outer = K.outline_wire(outer_p)
+            inner = K.outline_wire(K.reverse_pieces(inner_p))
             face = K.planar_face(outer, [inner])
             solid = K.single_solid(K.prism(face, dims.width), "wave generator bearing")
         self.volume_brep = K.check_valid(solid, "wave generator bearing")
+        self.profile_error = max(e1, e2)
         self.section = dims.bearing_section
         super().__init__(Solid(solid))
         self.label = "wave_generator_bearing"
@@ -330,6 +317,7 @@ def build_parts(analysis, dims, progress=None):
         wg = Compound(children=[cam], label="wave_generator")
     wg.color = COLORS["wave_generator"]
     wg.cam = cam
+    wg.bearing = ring if dims.wave_generator.bearing_ring else None
     out["wave_generator"] = wg
     say(f"  wave generator: cam{' + bearing ring' if dims.wave_generator.bearing_ring else ''}"
         f", valid, {time.perf_counter() - t:.2f} s")
