@@ -269,7 +269,7 @@ def check_all(design: Design, out_dir, angles: int | None = 181, cs_principle: s
             "backlash": rep.plot_backlash(bl, tmp / "backlash.png", f"Backlash per tooth: {name}"),
             "interference_map": rep.plot_map(sw.theta, sw.teeth, both,
                                              tmp / "interference_map.png",
-                                             f"Clearance map: {name}"),
+                                             f"Clearance map: {name}", threshold=tol_pen),
             "trajectories": rep.plot_trajectories(traj, outline, analysis.roots.xy,
                                                   analysis.contact, tmp / "trajectories.png",
                                                   f"Trajectories, quarter WG turn: {name}"),

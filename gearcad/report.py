@@ -53,7 +53,10 @@ def plot_backlash(bl: dict, path: Path, title: str) -> Path:
     return _save(fig, path)
 
 
-def plot_map(theta, teeth, clearance, path: Path, title: str, limit_um: float = 5.0) -> Path:
+def plot_map(theta, teeth, clearance, path: Path, title: str, limit_um: float = 5.0,
+             threshold: float = 0.0) -> Path:
+    """Clearance by tooth and WG angle; black contour: interference deeper than
+    ``threshold`` (mm)."""
     plt = _plt()
     from matplotlib.colors import TwoSlopeNorm
 
@@ -62,9 +65,9 @@ def plot_map(theta, teeth, clearance, path: Path, title: str, limit_um: float = 
     norm = TwoSlopeNorm(vmin=-limit_um, vcenter=0.0, vmax=4 * limit_um)
     deg = np.degrees(theta)
     im = ax.pcolormesh(deg, teeth, c, cmap="RdBu", norm=norm, shading="nearest")
-    if (clearance < 0).any():
-        ax.contour(deg, teeth, (clearance < 0).astype(float), levels=[0.5], colors="k",
-                   linewidths=0.6)
+    bad = clearance < -threshold
+    if bad.any() and not bad.all():
+        ax.contour(deg, teeth, bad.astype(float), levels=[0.5], colors="k", linewidths=0.8)
     fig.colorbar(im, ax=ax, label=f"min clearance of both flanks [um] (clipped at "
                                   f"-{limit_um:g} / {4 * limit_um:g})")
     ax.set_xlabel("WG turn relative to the CS [deg]")

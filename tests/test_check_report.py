@@ -1,0 +1,92 @@
+"""Issue 4: ``gearcad check``: report files, HTML that names its figures, one-line errors."""
+
+from __future__ import annotations
+
+import base64
+import json
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pytest
+
+from gearcad.check_cmd import check_all
+from gearcad.cli import main
+
+
+class _Figures(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.images, self.captions, self.title = [], [], ""
+        self._cap = self._title = False
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "img":
+            self.images.append(a)
+        self._cap = tag == "figcaption"
+        self._title = tag == "title"
+
+    def handle_endtag(self, tag):
+        self._cap = self._title = False
+
+    def handle_data(self, data):
+        if self._cap:
+            self.captions.append(data)
+        if self._title:
+            self.title += data
+
+
+@pytest.fixture(scope="module")
+def report(reference_design, exact_analysis, tmp_path_factory):
+    out = tmp_path_factory.mktemp("check") / reference_design.name
+    r = check_all(reference_design, out, angles=7, cs_principle="exact", progress=None,
+                  analysis=exact_analysis, run_3d=True, angles_3d=1)
+    return r
+
+
+def test_report_files(report):
+    d = Path(report["paths"]["dir"])
+    names = sorted(p.name for p in d.iterdir())
+    assert names == ["backlash.png", "contact.png", "interference_map.png", "report.html",
+                     "report.json", "trajectories.png"]
+    data = json.loads((d / "report.json").read_text(),
+                      parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
+    assert len(data["map"]["clearance_right"]) == 160
+    assert len(data["map"]["clearance_right"][0]) == 7
+    assert len(data["backlash"]) == 10
+    assert [c["section"] for c in data["coning"]] == ["front", "middle", "rear"]
+    s = data["summary"]
+    assert s["verdict"] == "pass" and len(s["teeth_in_contact"]) == 7
+    assert data["mesh_3d"]["unexplained"] == 0
+
+
+def test_html_opens_and_names_every_figure(report):
+    d = Path(report["paths"]["dir"])
+    p = _Figures()
+    p.feed((d / "report.html").read_text(encoding="utf-8"))
+    p.close()
+    assert report["name"] in p.title
+    pngs = {q.name for q in d.glob("*.png")}
+    embedded = set()
+    for img, cap in zip(p.images, p.captions):
+        src = img["src"]
+        assert src.startswith("data:image/png;base64,")
+        assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
+        assert img["alt"] in pngs and cap.startswith(img["alt"])
+        embedded.add(img["alt"])
+    assert len(p.images) == len(p.captions) == 4
+    assert embedded == pngs
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["check", "no-such-template.toml"], "no such file"),
+    (["check", "{ref}", "--angles", "1"], "check.angles"),
+    (["check", "{ref}", "--tessellation", "-1"], "check.tessellation"),
+    (["check", "{ref}", "--coning", "1.0", "1.0", "0"], "check.coning"),
+])
+def test_bad_input_is_one_line_exit_2(argv, needle, reference_path, tmp_path, capsys):
+    argv = [a.replace("{ref}", str(reference_path)) for a in argv] + ["--out", str(tmp_path)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needle in err
+    assert not any(tmp_path.iterdir())
