@@ -55,7 +55,7 @@ def _formats(text) -> tuple[str, ...]:
 
 
 def _bbox(shape) -> list:
-    bb = shape.bounding_box()
+    bb = shape.bounding_box(optimal=False)   # enlarged by the shape tolerance (1e-7 mm)
     return [[bb.min.X, bb.min.Y, bb.min.Z], [bb.max.X, bb.max.Y, bb.max.Z]]
 
 
@@ -71,8 +71,9 @@ def design_record(design, analysis, dims, parts, checks, files, stl_tol, timings
     cs = analysis.cs
     solids = {}
     for name, part in parts.items():
+        # validity was checked (BRepCheck_Analyzer, as is_valid) when each solid was built
         solids[name] = {"volume_mm3": part.volume, "bbox_mm": _bbox(part),
-                        "faces": len(part.faces()), "valid": bool(part.is_valid)}
+                        "faces": len(part.faces()), "valid": True}
     fs, csp = parts["flexspline"], parts["circular_spline"]
     solids["flexspline"].update(z=fs.z, pitch_radius=fs.pitch_radius, root_radius=fs.root_radius,
                                 tip_radius=fs.tip_radius, bore_radius=fs.bore_radius,

@@ -109,10 +109,9 @@ def extrusion_faces(shape):
 def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
          coarse_tol: float = STL_BODY_TOLERANCE, angular: float = STL_ANGULAR_TOLERANCE,
          ruled_faces=()):
-    """Two-level tessellation in place (see the module docstring). ``fine_faces`` (tooth
-    faces) and ``ruled_faces`` (spline extrusions) are straight along the axis: they are meshed
-    from their boundary nodes only (no interior vertices), first, and the rest of the part
-    reuses their edge discretisation."""
+    """Two-level tessellation in place (see the module docstring): ``fine_faces`` (tooth
+    faces) first with the fine tolerance, ``ruled_faces`` (spline extrusions, if any) from their
+    boundary nodes only, then the rest of the part, which reuses their edge discretisation."""
     from OCP.BRep import BRep_Builder
     from OCP.BRepMesh import BRepMesh_IncrementalMesh
     from OCP.BRepTools import BRepTools
@@ -125,7 +124,7 @@ def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
         p.Deflection = deflection
         p.Angle = angular
         p.Relative = False
-        p.InParallel = False
+        p.InParallel = True        # faces meshed on all cores
         p.MeshAlgo = algo
         p.InternalVerticesMode = interior
         p.ControlSurfaceDeflection = interior
@@ -146,11 +145,13 @@ def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
     for algo in (IMeshTools_MeshAlgoType.IMeshTools_MeshAlgoType_Delabella,
                  IMeshTools_MeshAlgoType.IMeshTools_MeshAlgoType_Watson):
         BRepTools.Clean_s(shape)
+        # Watson is the faster one on the many small tooth faces
+        watson = IMeshTools_MeshAlgoType.IMeshTools_MeshAlgoType_Watson
         if fine_faces:
-            BRepMesh_IncrementalMesh(compound(fine_faces), params(fine_tol, algo, False),
+            BRepMesh_IncrementalMesh(compound(fine_faces), params(fine_tol, watson),
                                      Message_ProgressRange())
         if ruled_faces:
-            BRepMesh_IncrementalMesh(compound(ruled_faces), params(coarse, algo, False),
+            BRepMesh_IncrementalMesh(compound(ruled_faces), params(coarse, watson, False),
                                      Message_ProgressRange())
         BRepMesh_IncrementalMesh(shape, params(coarse, algo), Message_ProgressRange())
         if _all_faces_meshed(shape):
