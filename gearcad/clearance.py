@@ -73,7 +73,7 @@ class RegionSDF:
     def __call__(self, pts: np.ndarray) -> np.ndarray:
         pts = np.asarray(pts, dtype=float)
         px, py = pts[..., 0], pts[..., 1]
-        dv = [np.hypot(px - vx, py - vy) for vx, vy in self.vertices]
+        dv = [np.sqrt((px - vx) ** 2 + (py - vy) ** 2) for vx, vy in self.vertices]
         best = np.full(px.shape, np.inf)
         signed = np.zeros(px.shape)
         for j, prim in enumerate(self.chain):
@@ -83,7 +83,7 @@ class RegionSDF:
                 cx, cy = prim.center
                 sg = 1.0 if prim.sweep >= 0 else -1.0
                 rx, ry = px - cx, py - cy
-                r = np.hypot(rx, ry)
+                r = np.sqrt(rx * rx + ry * ry)
                 on = ((sg * _cross(sx - cx, sy - cy, rx, ry) >= 0)
                       & (sg * _cross(rx, ry, ex - cx, ey - cy) >= 0))
                 ext = sg * (r - prim.radius)
@@ -203,85 +203,76 @@ class ClearanceEngine:
 
     # ---------------------------------------------------------------------------------------
     def _candidates(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
-        """FS candidate points in S1, (M, C, 2), and their validity mask (M, C)."""
+        """The valid FS candidate points of every pose: pose index (K,) and S1 point (K, 2)."""
         c, s = np.cos(pose.psi), np.sin(pose.psi)
         ox, oy = pose.o2
-
-        def to_s1(p):  # fixed S2 point -> S1 for every pose: (M, 2)
-            dx, dy = p[0] - ox, p[1] - oy
-            return np.stack([dx * c - dy * s, dx * s + dy * c], axis=-1)
-
-        def dir_to_s1(v):
-            return np.stack([v[0] * c - v[1] * s, v[0] * s + v[1] * c], axis=-1)
-
         M = pose.psi.size
-        pts, ok = [], []
+        every = np.arange(M)
+        idx, pts = [], []
         for e in self.fs.ends:
+            idx.append(every)
             pts.append(np.broadcast_to(e, (M, 2)))
-            ok.append(np.ones(M, bool))
-        circle_centres = [to_s1(cc) for cc, _ in self.cs_circles]
-        line_normals = []
+        # CS circle centres and CS line normals in S1, per pose
+        centres = []
+        for cc, _ in self.cs_circles:
+            dx, dy = cc[0] - ox, cc[1] - oy
+            centres.append((dx * c - dy * s, dx * s + dy * c))
+        normals = []
         for a, b in self.cs_lines:
             t = (b - a) / np.hypot(*(b - a))
-            line_normals.append(dir_to_s1(np.array([-t[1], t[0]])))
+            normals.append((-t[1] * c - t[0] * s, -t[1] * s + t[0] * c))
         for (ca, ra, sd, ed, sg) in self.fs.arcs:
             dirs = []
-            for cc in circle_centres:
-                v = cc - ca
-                v = v / np.hypot(v[:, 0], v[:, 1])[:, None]
-                dirs += [v, -v]
-            for nrm in line_normals:
-                dirs += [nrm, -nrm]
-            for v in dirs:
-                valid = ((sg * _cross(sd[0], sd[1], v[:, 0], v[:, 1]) >= 0)
-                         & (sg * _cross(v[:, 0], v[:, 1], ed[0], ed[1]) >= 0))
-                pts.append(ca + ra * v)
-                ok.append(valid)
+            for cx, cy in centres:
+                vx, vy = cx - ca[0], cy - ca[1]
+                n = np.sqrt(vx * vx + vy * vy)
+                dirs += [(vx / n, vy / n), (-vx / n, -vy / n)]
+            for nx, ny in normals:
+                dirs += [(nx, ny), (-nx, -ny)]
+            for vx, vy in dirs:
+                valid = ((sg * _cross(sd[0], sd[1], vx, vy) >= 0)
+                         & (sg * _cross(vx, vy, ed[0], ed[1]) >= 0))
+                if valid.any():
+                    v = valid
+                    idx.append(every[v])
+                    pts.append(np.column_stack([ca[0] + ra * vx[v], ca[1] + ra * vy[v]]))
         for (a, b) in self.fs.lines:
             d = b - a
             L2 = float(d @ d)
-            for cc in circle_centres:
-                u = ((cc[:, 0] - a[0]) * d[0] + (cc[:, 1] - a[1]) * d[1]) / L2
-                valid = (u > 0) & (u < 1)
-                u = np.clip(u, 0, 1)
-                pts.append(a + u[:, None] * d)
-                ok.append(valid)
-        return np.stack(pts, axis=1), np.stack(ok, axis=1)
+            for cx, cy in centres:
+                u = ((cx - a[0]) * d[0] + (cy - a[1]) * d[1]) / L2
+                v = (u > 0) & (u < 1)
+                if v.any():
+                    idx.append(every[v])
+                    pts.append(a + u[v][:, None] * d)
+        return np.concatenate(idx), np.concatenate(pts)
 
     def _side_fs_distance(self, q: np.ndarray) -> np.ndarray:
         """Unsigned distance of S1 points (N, 2) to the FS right side."""
         return np.min([p.distance(q) for p in self.side], axis=0)
 
-    def right_clearance(self, pose: Pose, chunk: int = 4096, witness: bool = False):
-        """Signed clearance (mm) of the FS right side at each pose; with ``witness`` also the
-        S1 point of the side where it is attained (NaN where a CS corner attains it)."""
+    def right_clearance(self, pose: Pose, chunk: int = 8192) -> np.ndarray:
+        """Signed clearance (mm) of the FS right side at each pose (module docstring)."""
         M = pose.psi.size
         out = np.empty(M)
-        wit = np.full((M, 2), np.nan)
         for lo in range(0, M, chunk):
             sl = slice(lo, min(M, lo + chunk))
             p = _slice_pose(pose, sl)
-            cand, ok = self._candidates(p)
-            m = cand.shape[0]
-            c, s = np.cos(p.psi)[:, None], np.sin(p.psi)[:, None]
-            x2 = cand[..., 0] * c + cand[..., 1] * s + p.o2[0][:, None]
-            y2 = -cand[..., 0] * s + cand[..., 1] * c + p.o2[1][:, None]
-            vals = np.full(ok.shape, np.inf)
-            vals[ok] = self.sdf(np.stack([x2[ok], y2[ok]], axis=-1))
-            k = np.argmin(vals, axis=1)
-            best = vals[np.arange(m), k]
-            wit[sl] = cand[np.arange(m), k]
+            m = p.psi.size
+            idx, q1 = self._candidates(p)
+            c, s = np.cos(p.psi)[idx], np.sin(p.psi)[idx]
+            x2 = q1[:, 0] * c + q1[:, 1] * s + p.o2[0][idx]
+            y2 = -q1[:, 0] * s + q1[:, 1] * c + p.o2[1][idx]
+            best = np.full(m, np.inf)
+            np.minimum.at(best, idx, self.sdf(np.stack([x2, y2], axis=-1)))
             # CS corners against the FS side (S1), sign from the FS material depth
             q = p.to_tooth(self.cs_corners)                      # (V, m, 2)
             qf = q.reshape(-1, 2)
             dq = self._side_fs_distance(qf)
             inside = (self.profile.depth(qf[:, 0], qf[:, 1]) > 0) & (qf[:, 0] >= 0)
             dq = np.where(inside, -dq, dq).reshape(q.shape[:2]).min(axis=0)
-            corner_wins = dq < best
-            best = np.where(corner_wins, dq, best)
-            wit[sl][corner_wins] = np.nan
-            out[sl] = best
-        return (out, wit) if witness else out
+            out[sl] = np.minimum(best, dq)
+        return out
 
     def clearance(self, phi, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
         """(right, left) signed clearance at undeformed positions ``phi`` (any shape)."""
