@@ -37,8 +37,7 @@ def sample(prim, h):
 
 def fs_side_s1(profile, h, left=False):
     x_half = math.pi * profile.module / 2
-    pts = [sample(type("L", (), {"kind": "line", "length": profile.A[0],
-                                  "start": (0.0, profile.y_tip), "end": profile.A})(), h)]
+    pts = [sample(Line((0.0, profile.y_tip), profile.A), h)]
     pts += [sample(p, h) for p in profile.flank_chain()]
     D = np.asarray(profile.D)
     n = int(math.ceil((x_half - D[0]) / h)) + 1
