@@ -107,9 +107,10 @@ CORE_SECTIONS: dict[str, dict[str, Key]] = {
 
 def _extra_sections() -> dict[str, dict[str, Key]]:
     """Key tables contributed by other layers (part dimensions, contact, checks)."""
-    from . import contact, part_dims, sensitivity
+    from . import check_cmd, contact, part_dims, sensitivity
 
-    return {**part_dims.SECTIONS, "contact": contact.SECTION, "tolerances": sensitivity.SECTION}
+    return {**part_dims.SECTIONS, **check_cmd.SECTIONS, "contact": contact.SECTION,
+            "tolerances": sensitivity.SECTION}
 
 
 def all_sections() -> dict[str, dict[str, Key]]:
