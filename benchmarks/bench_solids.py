@@ -54,8 +54,15 @@ def main(argv=None) -> int:
     dims = part_dims(design, analysis)
     b = dims.flexspline.face_width
     rows = []
+    # with check: the kernel validity check (BRepCheck_Analyzer, what is_valid runs) and the
+    # volume, as gearcad always does; without: the construction alone, as py_gearworks'
+    # build_part() (which checks nothing)
     ours_fs = median_time(lambda: FlexsplineRim(analysis, dims.flexspline), args.repeat)
     ours_cs = median_time(lambda: CircularSpline(analysis, dims.circular_spline), args.repeat)
+    bare_fs = median_time(lambda: FlexsplineRim(analysis, dims.flexspline, check=False),
+                          args.repeat)
+    bare_cs = median_time(lambda: CircularSpline(analysis, dims.circular_spline, check=False),
+                          args.repeat)
     try:
         import py_gearworks as pg
     except ImportError:
@@ -68,8 +75,13 @@ def main(argv=None) -> int:
                                                         height=b).build_part(), args.repeat)
     else:
         theirs_fs = theirs_cs = float("nan")
-    rows.append(("FS toothed rim, 160 teeth", ours_fs, "SpurGear(160, m=0.3175)", theirs_fs))
-    rows.append(("CS ring, 162 teeth", ours_cs, "SpurRingGear(162, m=0.3175)", theirs_cs))
+    rows.append(("FS rim 160 (+ is_valid check)", ours_fs, "SpurGear(160, m=0.3175)", theirs_fs))
+    rows.append(("FS rim 160 (construction only)", bare_fs, "SpurGear(160, m=0.3175)",
+                 theirs_fs))
+    rows.append(("CS ring 162 (+ is_valid check)", ours_cs, "SpurRingGear(162, m=0.3175)",
+                 theirs_cs))
+    rows.append(("CS ring 162 (construction only)", bare_cs, "SpurRingGear(162, m=0.3175)",
+                 theirs_cs))
     print(f"median of {args.repeat}, seconds")
     print(f"{'gearcad':32s} {'s':>7s}   {'py_gearworks':30s} {'s':>7s}  ratio")
     for name, ours, other, theirs in rows:

@@ -89,7 +89,8 @@ class FlexsplineRim(BasePartObject):
         plan = FlexsplinePlan(analysis, dims)
         with K.kernel_step("flexspline rim (flexspline.face_width)"):
             solid = K.single_solid(K.prism(plan.wrapped, dims.face_width), "flexspline rim")
-        # inside Flexspline the fused part is checked instead (check=False)
+        # inside Flexspline the fused part is checked instead (check=False); benchmarks time
+        # the construction alone with check=False
         self.volume_brep = K.check_valid(solid, "flexspline rim") if check else None
         self.plan = plan
         for k in ("z", "module", "pitch_radius", "neutral_radius", "root_radius", "tip_radius",
@@ -211,11 +212,12 @@ class CircularSplinePlan(BaseSketchObject):
 class CircularSpline(BasePartObject):
     """The CS ring: its plan extruded once by the face width (z = 0 .. b)."""
 
-    def __init__(self, analysis, dims, mode=None):
+    def __init__(self, analysis, dims, check: bool = True, mode=None):
         plan = CircularSplinePlan(analysis, dims)
         with K.kernel_step("circular spline (circular_spline.face_width)"):
             solid = K.single_solid(K.prism(plan.wrapped, dims.face_width), "circular spline")
-        self.volume_brep = K.check_valid(solid, "circular spline")
+        # check=False only for timing the construction alone (benchmarks)
+        self.volume_brep = K.check_valid(solid, "circular spline") if check else None
         self.plan = plan
         for k in ("z", "module", "pitch_radius", "root_radius", "tip_radius", "outer_radius",
                   "outline_check", "exact_spline"):
