@@ -350,13 +350,17 @@ def design_from_dict(raw: dict[str, Any], source: str = "", derive_offsets: bool
                   g1_report=report, parts=parts, source=source)
 
 
-def load_design(path: str | Path, derive_offsets: bool | None = None) -> Design:
-    """Read and validate a TOML template. Raises DesignError with a one-line message."""
+def read_toml(path: str | Path, what: str = "template") -> dict:
+    """Parse a TOML file; a missing file or bad TOML is a one-line DesignError."""
     p = Path(path)
     if not p.is_file():
-        raise DesignError(f"template {str(p)!r}: no such file")
+        raise DesignError(f"{what} {str(p)!r}: no such file")
     try:
-        raw = tomllib.loads(p.read_text(encoding="utf-8"))
+        return tomllib.loads(p.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
-        raise DesignError(f"template {p.name}: not valid TOML ({exc})") from None
-    return design_from_dict(raw, source=str(p), derive_offsets=derive_offsets)
+        raise DesignError(f"{what} {p.name}: not valid TOML ({exc})") from None
+
+
+def load_design(path: str | Path, derive_offsets: bool | None = None) -> Design:
+    """Read and validate a TOML template. Raises DesignError with a one-line message."""
+    return design_from_dict(read_toml(path), source=str(path), derive_offsets=derive_offsets)

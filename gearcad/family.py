@@ -20,12 +20,11 @@ double-arc tooth is proportional to the module.
 from __future__ import annotations
 
 import copy
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .design import Design, design_from_dict
+from .design import Design, design_from_dict, read_toml
 from .errors import DesignError
 
 TOOTH_LENGTHS = ("ha", "h", "ds", "rho_a", "rho_f", "la", "Xa", "lf", "Xf", "hl")
@@ -75,12 +74,7 @@ def expand_member(base: dict, member: dict, scale: bool) -> dict:
 
 def load_family(path: str | Path) -> Family:
     p = Path(path)
-    if not p.is_file():
-        raise DesignError(f"family template {str(p)!r}: no such file")
-    try:
-        raw = tomllib.loads(p.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise DesignError(f"family template {p.name}: not valid TOML ({exc})") from None
+    raw = read_toml(p, "family template")
     fam = raw.get("family")
     if not isinstance(fam, dict):
         raise DesignError(f"{p.name}: missing [family] table")
@@ -98,7 +92,7 @@ def load_family(path: str | Path) -> Family:
     base_path = (p.parent / fam["base"]).resolve()
     if not base_path.is_file():
         raise DesignError(f"family.base = {fam['base']!r}: no such file")
-    base = tomllib.loads(base_path.read_text(encoding="utf-8"))
+    base = read_toml(base_path)
     scale = fam.get("scale_tooth_with_module", True)
     if not isinstance(scale, bool):
         raise DesignError(f"family.scale_tooth_with_module = {scale!r}: must be true or false")

@@ -117,9 +117,7 @@ def plot_family(rows: list[dict], path: Path) -> None:
     ax2.legend()
     ax2.set_title("fit quality per member")
     fig.tight_layout()
-    with atomic.atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    atomic.save_figure(fig, path, dpi=110)
 
 
 def run(args) -> int:

@@ -83,6 +83,4 @@ def plot_analysis(a: ConjugateAnalysis, path) -> None:
     ax3.set_title("fitted-arc CS vs exact conjugate", fontsize=10)
     ax3.grid(alpha=0.3)
     fig.tight_layout()
-    with atomic.atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=130, format="png")
-    plt.close(fig)
+    atomic.save_figure(fig, path, dpi=130)

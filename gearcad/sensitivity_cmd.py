@@ -62,9 +62,7 @@ def plot(s: Sensitivity, path) -> None:
         ax.grid(alpha=0.3)
     fig.suptitle("CS flank sensitivity to the FS tooth tolerances (exact conjugate)")
     fig.tight_layout()
-    with atomic.atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    plt.close(fig)
+    atomic.save_figure(fig, path, dpi=120)
 
 
 def run(args) -> int:
