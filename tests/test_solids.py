@@ -410,3 +410,34 @@ def test_outline_check_catches_a_gap_and_an_arc_off_its_circle(exact_analysis):
     bad[3] = Piece(Arc(q.center, q.radius + 1e-6, q.start, q.end), False)
     with pytest.raises(BuildError, match="off its circle"):
         check_outline(bad, "test")
+
+
+def test_objects_work_in_builder_mode(parts, exact_analysis):
+    from build123d import BuildLine, BuildPart, BuildSketch
+
+    from gearcad.solids.parts import CircularSplinePlan, FlexsplineToothLine
+
+    dims = parts[0]
+    with BuildLine() as line:
+        FlexsplineToothLine(exact_analysis)
+    assert len(line.line.edges()) == 7            # D'..A' arc, line, arc; tip; A..D
+    with BuildSketch() as sk:
+        plan = CircularSplinePlan(exact_analysis, dims.circular_spline)
+    assert sk.sketch.area == pytest.approx(plan.area, rel=1e-12)
+    with BuildPart() as bp:
+        parts[1]["circular_spline"].__class__(exact_analysis, dims.circular_spline)
+    assert bp.part.volume == pytest.approx(parts[1]["circular_spline"].volume, rel=1e-12)
+
+
+def test_a_failing_export_leaves_nothing(reference_design, exact_analysis, tmp_path,
+                                         monkeypatch):
+    from gearcad.errors import BuildError
+
+    def boom(*a, **k):
+        raise RuntimeError("disk full\nsecond line")
+    monkeypatch.setattr(E, "export_dxf", boom)
+    out = tmp_path / "x" / reference_design.name
+    with pytest.raises(BuildError, match="export failed \\(disk full\\)$"):
+        build_all(reference_design, exact_analysis, out, formats=("step", "dxf"),
+                  progress=None)
+    assert not any((tmp_path / "x").rglob("*"))

@@ -135,7 +135,7 @@ def exact_flank_points(cs, spacing: float = 4e-3) -> np.ndarray:
     Points closer than the spacing would make the interpolant wiggle."""
     pts = np.asarray(cs.exact_points, float)
     r = np.hypot(pts[:, 0], pts[:, 1])
-    keep = (r < cs.p_root[1] - spacing) & (r > cs.tip_radius + spacing / 4)
+    keep = (r < cs.root_radius - spacing) & (r > cs.tip_radius + spacing / 4)
     pts = pts[keep]
     out = [np.asarray(cs.p_root)]
     for p in pts:
