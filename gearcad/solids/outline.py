@@ -115,7 +115,7 @@ def fs_tooth_closed(profile, r_m: float) -> list[Piece]:
     tooth = fs_tooth_pieces(profile, r_m)
     r_root = math.hypot(*tooth[-1].prim.end)
     base = Arc((0.0, 0.0), r_root, tooth[-1].prim.end, tooth[0].prim.start)
-    return tooth + [Piece(base, False)]
+    return drop_degenerate(tooth + [Piece(base, False)])
 
 
 def _cs_right_flank(cs, exact_spline: bool):
@@ -173,11 +173,33 @@ def cs_space_closed(cs) -> list[Piece]:
     """One CS tooth space closed across its opening by the tip circle (for the DXF)."""
     sp = cs_space_pieces(cs)[:-1]
     close = Arc((0.0, 0.0), cs.tip_radius, sp[-1].prim.end, sp[0].prim.start)
-    return sp + [Piece(close, False)]
+    return drop_degenerate(sp + [Piece(close, False)])
+
+
+DEGENERATE = 1e-9    # mm: pieces shorter than this (hl = 0, a vanishing bridge) are dropped
+
+
+def _length(p) -> float:
+    if isinstance(p, (Arc, Line)):
+        return p.length
+    return float(np.sum(np.hypot(*np.diff(np.asarray(p.pts), axis=0).T)))
+
+
+def drop_degenerate(pieces: list[Piece]) -> list[Piece]:
+    """Remove zero-length pieces; the joint keeps the smoothness of the two joints it merges
+    (smooth only if both were)."""
+    out: list[Piece] = []
+    for pc in pieces:
+        if _length(pc.prim) < DEGENERATE and out:
+            out[-1] = Piece(out[-1].prim, out[-1].smooth_after and pc.smooth_after)
+            continue
+        out.append(pc)
+    return out
 
 
 def _repeat(one: list[Piece], pitch: float, count: int) -> list[Piece]:
     """Place one pitch ``count`` times by rotation (build once, place by transform)."""
+    one = drop_degenerate(one)
     out = []
     for k in range(count):
         a = k * pitch
