@@ -72,7 +72,11 @@ def design_record(design, analysis, dims, parts, checks, files, stl_tol, timings
     solids = {}
     for name, part in parts.items():
         # validity was checked (BRepCheck_Analyzer, as is_valid) when each solid was built
-        solids[name] = {"volume_mm3": part.volume, "bbox_mm": _bbox(part),
+        vol = getattr(part, "volume_brep", None)
+        if vol is None:   # the WG compound: cam + bearing ring, each measured when built
+            kids = [k for k in (part.cam, getattr(part, "bearing", None)) if k is not None]
+            vol = sum(k.volume_brep for k in kids)
+        solids[name] = {"volume_mm3": vol, "bbox_mm": _bbox(part),
                         "faces": len(part.faces()), "valid": True}
     fs, csp = parts["flexspline"], parts["circular_spline"]
     solids["flexspline"].update(z=fs.z, pitch_radius=fs.pitch_radius, root_radius=fs.root_radius,
