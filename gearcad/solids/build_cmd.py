@@ -219,6 +219,8 @@ def run(args) -> int:
 
     t = time.perf_counter()
     formats = _formats(args.formats)
+    if args.stl_tolerance is not None and not args.stl_tolerance > 0:
+        raise DesignError(f"--stl-tolerance {args.stl_tolerance}: must be > 0")
     design = load_design(args.template, derive_offsets=True if args.derive_offsets else None)
     if args.exact_spline:
         parts = {k: dict(v) for k, v in design.parts.items()}
