@@ -93,3 +93,49 @@ def test_exact_spline_cs_is_valid_and_close_to_the_fitted_arcs(reference_path):
     area = 2 * design.z2 * flank_len * dims.circular_spline.face_width
     dev = max(analysis.cs.concave.max_deviation, analysis.cs.convex.max_deviation) + 2e-3
     assert abs(spline.volume - arcs.volume) < area * dev
+
+
+def _profile_polygon(segments, n=4000):
+    """Dense polygon of an (r, z) profile; arcs through their three points."""
+    import numpy as np
+
+    pts = []
+    for s in segments:
+        if s[0] == "line":
+            pts.append(np.asarray(s[1]))
+            continue
+        p0, pm, p1 = (np.asarray(q, float) for q in s[1:])
+        # circle through three points
+        a = 2 * np.array([pm - p0, p1 - p0])
+        b = np.array([pm @ pm - p0 @ p0, p1 @ p1 - p0 @ p0])
+        c = np.linalg.solve(a, b)
+        r = np.hypot(*(p0 - c))
+        t0, tm, t1 = (math.atan2(*(q - c)[::-1]) for q in (p0, pm, p1))
+        sweep = (t1 - t0 + math.pi) % (2 * math.pi) - math.pi
+        t = t0 + np.linspace(0, sweep, n)[:-1]
+        pts.extend(c + r * np.column_stack([np.cos(t), np.sin(t)]))
+    return np.array(pts)
+
+
+@pytest.mark.parametrize("kind", ["cup", "hat"])
+def test_flexspline_volume_is_rim_plus_pappus_body_minus_holes(reference_path, kind):
+    """The glued FS equals the toothed rim plus the body of revolution (Pappus on the (r, z)
+    profile) minus the bolt holes: the fuse neither loses nor doubles material."""
+    import numpy as np
+
+    from gearcad.analysis import analyze
+    from gearcad.solids.dims import part_dims
+    from gearcad.solids.parts import Flexspline, _fs_body_profile
+
+    design = _design(reference_path, 100, flexspline={"type": kind})
+    analysis = analyze(design, samples=401)
+    f = part_dims(design, analysis).flexspline
+    fs = Flexspline(analysis, f)
+    p = _profile_polygon(_fs_body_profile(f))
+    r, z = p[:, 0], p[:, 1]
+    r1, z1 = np.roll(r, -1), np.roll(z, -1)
+    first_moment = abs(np.sum((r + r1) * (r * z1 - r1 * z)) / 6)     # integral of r dA
+    body = 2 * math.pi * first_moment
+    holes = f.bolt_count * math.pi * (f.bolt_hole_diameter / 2) ** 2 * f.hub_thickness
+    rim = fs.rim.plan.area * f.face_width
+    assert fs.volume == pytest.approx(rim + body - holes, rel=2e-6)
