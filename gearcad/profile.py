@@ -129,7 +129,9 @@ class ToothProfile:
         y = np.clip(np.asarray(y, dtype=float), self.y_root, self.y_tip)
         xa = self.Oa[0] + np.sqrt(np.maximum(th.rho_a**2 - (y - self.Oa[1]) ** 2, 0.0))
         xf = self.Of[0] - np.sqrt(np.maximum(th.rho_f**2 - (self.Of[1] - y) ** 2, 0.0))
-        xl = self.B[0] + (self.B[1] - y) * ((self.C[0] - self.B[0]) / (self.B[1] - self.C[1]))
+        drop = self.B[1] - self.C[1]
+        slope = (self.C[0] - self.B[0]) / drop if drop > 0 else 0.0  # hl = 0: no straight piece
+        xl = self.B[0] + (self.B[1] - y) * slope
         return np.where(y >= self.B[1], xa, np.where(y <= self.C[1], xf, xl))
 
     def depth(self, x, y) -> np.ndarray:

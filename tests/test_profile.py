@@ -71,3 +71,18 @@ def test_derived_offsets_are_exactly_g1(reference_design):
     assert ang == pytest.approx(t.delta_L, abs=1e-13)
     # the change is of the size of the published rounding
     assert abs(d.lf - t.lf) < 2e-4 and abs(d.Xf - t.Xf) < 2e-4
+
+
+def test_no_straight_piece(reference_design):
+    """hl = 0 with derived offsets: the arcs touch at B = C and the analysis still runs."""
+    from dataclasses import replace
+
+    from gearcad.analysis import analyze
+
+    t = derive_g1_offsets(reference_design.module, replace(reference_design.tooth, hl=0.0))
+    d = replace(reference_design, tooth=t)
+    p = ToothProfile.from_design(d)
+    assert p.l2 - p.l1 == pytest.approx(0.0, abs=1e-15)
+    assert p.flank_x(np.array([p.B[1]]))[0] == pytest.approx(p.B[0], abs=1e-12)
+    a = analyze(d, "exact", "envelope", 201)
+    assert a.cs.concave.max_deviation < 1e-3
