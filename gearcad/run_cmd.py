@@ -74,8 +74,11 @@ def pipeline(design: Design, out_dir: Path, principle: str = "exact", samples: i
         progress(f"[{k}/{n}] meshing checks ...")
         from .check_cmd import check_all
 
-        result["check"] = check_all(design, out_dir, angles=angles, cs_principle=principle,
-                                    progress=progress, analysis=a, run_3d=run_3d)
+        report = check_all(design, out_dir, angles=angles, cs_principle=principle,
+                           progress=progress, analysis=a, run_3d=run_3d)
+        # the full report is check/report.json; the job's result keeps the verdict and paths
+        result["check"] = {k: report[k] for k in ("summary", "backlash", "paths", "timings_s")
+                           if k in report}
     return result
 
 
