@@ -22,6 +22,7 @@ SUBCOMMANDS = {
     "check": ("gearcad.check_cmd", "meshing checks: interference, backlash, report"),
     "run": ("gearcad.run_cmd", "the main job: analysis, solids and checks into out/<name>/"),
     "sensitivity": ("gearcad.sensitivity_cmd", "how the CS flank moves with tooth tolerances"),
+    "render": ("gearcad.mesh_render", "a shaded PNG of STL meshes (documentation, quick looks)"),
     "family": ("gearcad.family_cmd", "a whole gear family from a family template, in parallel"),
 }
 
