@@ -6,7 +6,6 @@ returns a frozen :class:`ConjugateAnalysis` that the report, the solids and the 
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -156,12 +155,3 @@ def analyze(design: Design, principle: str = "exact", theory: str = "envelope",
 def distance_to_circle(points, center, radius) -> np.ndarray:
     pts = np.asarray(points, float)
     return np.hypot(pts[:, 0] - center[0], pts[:, 1] - center[1]) - radius
-
-
-def arc_points(center, radius, p_start, p_end, n: int = 200) -> np.ndarray:
-    """Points along the shorter arc of a circle between two of its points."""
-    a0 = math.atan2(p_start[1] - center[1], p_start[0] - center[0])
-    a1 = math.atan2(p_end[1] - center[1], p_end[0] - center[0])
-    da = (a1 - a0 + math.pi) % (2 * math.pi) - math.pi
-    a = a0 + np.linspace(0.0, da, n)
-    return np.column_stack([center[0] + radius * np.cos(a), center[1] + radius * np.sin(a)])

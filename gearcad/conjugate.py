@@ -15,9 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .design import Design
-from .kinematics import Kinematics, Pose, make_kinematics
+from .kinematics import Kinematics, make_kinematics
 from .meshing import THEORIES, scan_matrix
-from .profile import SEGMENTS, ToothProfile
+from .profile import ToothProfile
 
 DEFAULT_SCAN = 1024        # grid cells over one lobe
 COVER_TOL = 1e-6           # mm: a root covered deeper than this by another tooth position is no
@@ -41,9 +41,6 @@ class Roots:
 
     def __len__(self) -> int:
         return int(self.s.size)
-
-    def take(self, mask) -> "Roots":
-        return Roots(*(getattr(self, f)[mask] for f in self.__dataclass_fields__))
 
     @property
     def radius(self) -> np.ndarray:
@@ -223,7 +220,3 @@ def _golden_max(kin, profile, pts, a, b, g0, iters: int = 28):
         c, d = np.where(left, new, d), np.where(left, c, new)
         fc, fd = np.where(left, f_new, fd), np.where(left, fc, f_new)
     return np.where(fc > fd, c, d), np.maximum(fc, fd)
-
-
-def segment_name(code) -> str:
-    return SEGMENTS[int(code)]
