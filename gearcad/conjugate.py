@@ -3,8 +3,8 @@ contact test (theory.md section 4).
 
 For each profile sample ``s`` the meshing function is scanned over a grid of the motion
 parameter across one lobe (one matrix product for all samples), every sign change is
-bracketed, and all brackets are refined together by a vectorised bracketing solver
-(``scipy.optimize.elementwise.find_root``, Chandrupatla's method) on the chosen theory's form.
+bracketed, and all brackets are refined together by a vectorised safeguarded secant iteration on the chosen
+theory's form.
 """
 
 from __future__ import annotations
@@ -94,7 +94,7 @@ def solve_roots(design: Design, profile: ToothProfile, s: np.ndarray, principle=
         return eq(x1, y1, ax, ay, p.psi, p.psi_t, p.o2_t[0], p.o2_t[1])
 
     args = (r1[i_s, 0], r1[i_s, 1], a1[i_s, 0], a1[i_s, 1], anchor_t, anchor_F)
-    t_root, f_root = illinois(fun, t_lo, t_hi, f[i_s, i_t], f[i_s, i_t + 1], args, xtol)
+    t_root, f_root = refine_brackets(fun, t_lo, t_hi, f[i_s, i_t], f[i_s, i_t + 1], args, xtol)
     p = kin.pose(t_root, anchor=(anchor_t, anchor_F))
     sel = r1[i_s]
     c, sn = np.cos(p.psi), np.sin(p.psi)
@@ -112,37 +112,47 @@ def solve_roots(design: Design, profile: ToothProfile, s: np.ndarray, principle=
                  xy=xy[order], normal=n2[order], residual=f_root[order])
 
 
-def illinois(fun, a, b, fa, fb, args, xtol: float = 1e-14, maxiter: int = 60):
-    """Vectorised Illinois (modified regula falsi) refinement of brackets [a, b] with
-    ``fa * fb < 0``; superlinear, and it never leaves the bracket. The scan values may come
+def refine_brackets(fun, a, b, fa, fb, args, xtol: float = 1e-14, maxiter: int = 60):
+    """Vectorised safeguarded secant refinement of brackets [a, b] with ``fa * fb < 0``.
+
+    Each step is the secant through the last two iterates (order 1.6); a step that would leave
+    the current bracket falls back to regula falsi on the bracket, and the bracket shrinks to
+    keep a sign change, so every root stays inside its scan cell. The scan values may come
     from a different, algebraically identical form of ``fun``: only their signs and sizes at
     the bracket ends are used to start."""
     a = np.asarray(a, dtype=float).copy()
     b = np.asarray(b, dtype=float).copy()
     fa = np.asarray(fa, dtype=float).copy()
     fb = np.asarray(fb, dtype=float).copy()
-    x = b.copy()
-    fx = fb.copy()
+    # previous and current iterates: start from the bracket ends
+    xp, fp = a.copy(), fa.copy()
+    x, fx = b.copy(), fb.copy()
     active = np.arange(a.size)
-    for it in range(maxiter):
+    for _ in range(maxiter):
         if active.size == 0:
             break
         aa, bb, ffa, ffb = a[active], b[active], fa[active], fb[active]
-        denom = ffb - ffa
-        c = np.where(denom != 0, bb - ffb * (bb - aa) / np.where(denom != 0, denom, 1.0),
-                     0.5 * (aa + bb))
-        sub = tuple(v[active] for v in args)
-        fc = fun(c, *sub)
-        flip = np.signbit(fc) != np.signbit(ffb)
-        # bracket update: keep a sign change between (a, b)
-        a[active] = np.where(flip, bb, aa)
-        fa[active] = np.where(flip, ffb, 0.5 * ffa)
-        b[active] = c
-        fb[active] = fc
-        step = np.abs(c - x[active])
-        x[active] = c
-        fx[active] = fc
-        done = (step <= xtol) | (fc == 0) | (np.abs(bb - aa) <= xtol)
+        x0, f0, x1, f1 = xp[active], fp[active], x[active], fx[active]
+        den = f1 - f0
+        sec = x1 - f1 * (x1 - x0) / np.where(den != 0, den, 1.0)
+        lo, hi = np.minimum(aa, bb), np.maximum(aa, bb)
+        ok = (den != 0) & (sec > lo) & (sec < hi)
+        dab = ffb - ffa
+        falsi = bb - ffb * (bb - aa) / np.where(dab != 0, dab, 1.0)
+        c = np.where(ok, sec, np.where(dab != 0, falsi, 0.5 * (aa + bb)))
+        fc = fun(c, *(v[active] for v in args))
+        same_as_a = np.signbit(fc) == np.signbit(ffa)
+        a[active] = np.where(same_as_a, c, aa)
+        fa[active] = np.where(same_as_a, fc, ffa)
+        b[active] = np.where(same_as_a, bb, c)
+        fb[active] = np.where(same_as_a, ffb, fc)
+        xp[active], fp[active] = x1, f1
+        x[active], fx[active] = c, fc
+        # the next secant step, predicted: when it is below xtol the root is found
+        dfc = fc - f1
+        nxt = np.abs(fc * (c - x1) / np.where(dfc != 0, dfc, 1.0))
+        done = ((np.abs(c - x1) <= xtol) | (fc == 0) | (np.abs(bb - aa) <= xtol)
+                | ((dfc != 0) & (nxt <= xtol)))
         active = active[~done]
     return x, fx
 
