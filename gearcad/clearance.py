@@ -41,6 +41,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .geometry2d import Arc, Line, rotate_chain
+from .conjugate import refine_brackets
 from .kinematics import ExactKinematics, Pose
 
 G1_TURN = 1e-9   # rad: corners turning less than this are treated as smooth
@@ -257,7 +258,7 @@ class ClearanceEngine:
         out = np.empty(M)
         for lo in range(0, M, chunk):
             sl = slice(lo, min(M, lo + chunk))
-            p = _slice_pose(pose, sl)
+            p = _take_pose(pose, sl)
             m = p.psi.size
             idx, q1 = self._candidates(p)
             c, s = np.cos(p.psi)[idx], np.sin(p.psi)[idx]
@@ -310,7 +311,7 @@ class ClearanceEngine:
                           scan: int = 24) -> np.ndarray:
         """The smallest rotation that closes the gap (``c(delta) = 0``): a coarse scan for the
         first sign change (towards the CS flank for a gap, away from it for an interference),
-        then a vectorised Illinois regula falsi on that bracket."""
+        then the vectorised bracket refinement of the conjugate solve on that bracket."""
         half = 0.5 * self.cs.tooth_space_angle
         gap = c0 >= 0
         # a gap closes within half a pitch; an interference of depth e opens within a few e/r
@@ -333,35 +334,22 @@ class ClearanceEngine:
                 break
         ok = found
         b, fb = np.where(ok, b, a), np.where(ok, fb, fa)
-        # orient so that fa > 0 >= fb
-        swap = ~gap
-        a, b = np.where(swap, b, a), np.where(swap, a, b)
-        fa, fb = np.where(swap, fb, fa), np.where(swap, fa, fb)
-        side = np.zeros_like(a)
-        for _ in range(iterations):
-            den = fa - fb
-            x = np.where(den > 0, (a * (-fb) + b * fa) / np.where(den > 0, den, 1.0),
-                         0.5 * (a + b))
-            x = np.clip(x, np.minimum(a, b), np.maximum(a, b))
-            fx = self.right_clearance(self.rotated_right(pose, x))
-            pos = fx > 0
-            # Illinois: halve the stale end's value when the same end is kept twice
-            a_new, fa_new = np.where(pos, x, a), np.where(pos, fx, fa)
-            b_new, fb_new = np.where(pos, b, x), np.where(pos, fb, fx)
-            fb_new = np.where(pos & (side > 0), 0.5 * fb_new, fb_new)
-            fa_new = np.where(~pos & (side < 0), 0.5 * fa_new, fa_new)
-            side = np.where(pos, 1.0, -1.0)
-            a, fa, b, fb = a_new, fa_new, b_new, fb_new
-            if not ok.any() or np.all(np.abs(fx[ok]) < 1e-13) or np.all(np.abs(b - a)[ok] < 1e-15):
-                break
-        root = np.where(np.abs(fa) < np.abs(fb), a, b)
-        return np.where(ok, root, np.nan)
+        idx = np.flatnonzero(ok)
+        root = np.full(c0.shape, np.nan)
+        if idx.size:
+            def closing(x, i):
+                return self.right_clearance(self.rotated_right(_take_pose(pose, i), x))
+
+            root[idx], _ = refine_brackets(closing, a[idx], b[idx], fa[idx], fb[idx], (idx,),
+                                           xtol=1e-15, maxiter=iterations)
+        return root
 
 
-def _slice_pose(pose: Pose, sl: slice) -> Pose:
-    return Pose(t=pose.t[sl], phi=pose.phi[sl], phi1=pose.phi1[sl], rho=pose.rho[sl],
-                gamma=pose.gamma[sl], mu=pose.mu[sl], psi=pose.psi[sl],
-                psi_t=pose.psi_t[sl], o2=pose.o2[:, sl], o2_t=pose.o2_t[:, sl])
+def _take_pose(pose: Pose, i) -> Pose:
+    """The poses at indices (or a slice) ``i``."""
+    return Pose(t=pose.t[i], phi=pose.phi[i], phi1=pose.phi1[i], rho=pose.rho[i],
+                gamma=pose.gamma[i], mu=pose.mu[i], psi=pose.psi[i], psi_t=pose.psi_t[i],
+                o2=pose.o2[:, i], o2_t=pose.o2_t[:, i])
 
 
 # ---------------------------------------------------------------------------------------------
