@@ -41,6 +41,16 @@ def approximate_analysis(reference_design):
     return analyze(reference_design, "approximate", "envelope", 1001)
 
 
+@pytest.fixture(scope="session")
+def engine(reference_design, exact_analysis):
+    """The exact 2D clearance engine of the reference design (exact CS, exact motion)."""
+    from gearcad.clearance import ClearanceEngine
+    from gearcad.kinematics import make_kinematics
+
+    a = exact_analysis
+    return ClearanceEngine(a.profile, a.cs, make_kinematics(reference_design, "exact"))
+
+
 def load_reference_points(principle: str):
     """The independent conjugate points (shared/data, copied into tests/data)."""
     path = DATA / f"reference-conjugate-points-{principle}.csv"

@@ -103,12 +103,6 @@ def clearance_and_backlash(profile, cs, pose_k, r_p1, left=False, h=1e-5):
 
 
 @pytest.fixture(scope="module")
-def engine(reference_design, exact_analysis):
-    a = exact_analysis
-    return ClearanceEngine(a.profile, a.cs, make_kinematics(reference_design, "exact"))
-
-
-@pytest.fixture(scope="module")
 def reference_sweep(engine):
     return sweep(engine, 181)
 

@@ -16,12 +16,6 @@ from gearcad.mesh_check import DEFAULT_TOL, build_meshes, check_3d  # noqa: E402
 
 
 @pytest.fixture(scope="module")
-def engine(reference_design, exact_analysis):
-    a = exact_analysis
-    return ClearanceEngine(a.profile, a.cs, make_kinematics(reference_design, "exact"))
-
-
-@pytest.fixture(scope="module")
 def models(engine):
     return build_meshes(engine, DEFAULT_TOL)
 
