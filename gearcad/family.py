@@ -122,6 +122,7 @@ def load_family(path: str | Path) -> Family:
 def member_summary_row(result: dict[str, Any]) -> dict[str, Any]:
     """One row of the family table from a member's pipeline result (analysis part)."""
     a = result.get("analysis", {})
+    chk = (result.get("check") or {}).get("summary") or {}
     cc, cv = a.get("concave") or {}, a.get("convex") or {}
     return {"name": result.get("name"), "status": result.get("status"),
             "seconds": result.get("seconds"),
@@ -130,4 +131,8 @@ def member_summary_row(result: dict[str, Any]) -> dict[str, Any]:
             "convex_radius": cv.get("radius"), "convex_max_dev_um":
                 None if cv.get("max_deviation") is None else cv["max_deviation"] * 1e3,
             "cs_root_radius": a.get("root_radius"), "cs_tip_radius": a.get("tip_radius"),
+            "files": len(result.get("build") or {}),
+            "min_clearance_um": None if chk.get("min_clearance") is None
+            else chk["min_clearance"] * 1e3,
+            "mesh_verdict": chk.get("verdict"),
             "message": result.get("message", "")}
