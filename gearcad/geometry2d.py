@@ -156,7 +156,8 @@ def chain_gaps(chain: list[Primitive], closed: bool = True) -> tuple[float, floa
         a, b = chain[i], chain[(i + 1) % n]
         gap = max(gap, math.hypot(a.end[0] - b.start[0], a.end[1] - b.start[1]))
         ta, tb = a.tangent_at_end(), b.tangent_at_start()
-        kink = max(kink, math.acos(max(-1.0, min(1.0, float(ta @ tb)))))
+        # atan2 of cross and dot: accurate for tiny angles, where acos(dot) is not
+        kink = max(kink, abs(math.atan2(float(ta[0] * tb[1] - ta[1] * tb[0]), float(ta @ tb))))
     return gap, kink
 
 
