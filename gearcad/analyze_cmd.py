@@ -9,6 +9,7 @@ import numpy as np
 
 from . import atomic
 from .analysis import ConjugateAnalysis, analyze
+from .contact import contact_quantities
 from .conjugate import solve_roots
 from .design import load_design
 from .errors import GearcadError
@@ -37,7 +38,7 @@ def theory_agreement(a: ConjugateAnalysis) -> float:
     return float(np.max(np.abs(np.sort(r.t) - np.sort(a.roots.t))))
 
 
-def summary(a: ConjugateAnalysis, agreement: float | None = None) -> str:
+def summary(a: ConjugateAnalysis, agreement: float | None = None, cq=None) -> str:
     d = a.derived()
     um = 1e3
     lines = [f"gearcad analyze: {a.design.name}  ({a.principle} principle, {a.theory} theory, "
@@ -81,9 +82,7 @@ def summary(a: ConjugateAnalysis, agreement: float | None = None) -> str:
               f"   tip circle R = {cs.tip_radius:.5f} (FS root path {cs.fs_root_path_radius:.5f})"]
     lines.append(f"  exact contact points to the fitted flank: max {cs.flank_deviation * um:.3f} um")
     lines += [f"  warning: {w}" for w in cs.warnings]
-    from .contact import contact_quantities
-
-    cq = contact_quantities(a)
+    cq = cq if cq is not None else contact_quantities(a)
     lines += ["", "contact (Hertz line contact, Dowson-Higginson film; [contact] keys)"]
     for c in cq.summary():
         lines.append(f"  branch {c['branch']}: p0 max {c['p0_max_MPa']:.0f} MPa, half-width max "
@@ -96,10 +95,8 @@ def summary(a: ConjugateAnalysis, agreement: float | None = None) -> str:
     return "\n".join(lines)
 
 
-def contact_summary(a: ConjugateAnalysis) -> dict:
-    from .contact import contact_quantities
-
-    cq = contact_quantities(a)
+def contact_summary(cq) -> dict:
+    """The JSON form of :func:`gearcad.contact.contact_quantities`."""
     return {"per_branch": cq.summary(), "warnings": list(cq.warnings),
             "points": [{"s": float(cq.s[i]), "branch": int(cq.branch[i]), "R": float(cq.R[i]),
                         "a": float(cq.a[i]), "p0_MPa": float(cq.p0[i]),
@@ -115,11 +112,12 @@ def run(args) -> int:
         raise GearcadError(f"--samples = {args.samples}: must lie in [11, 200000]")
     a = analyze(design, args.principle, args.theory, args.samples)
     agreement = theory_agreement(a)
-    print(summary(a, agreement))
+    cq = contact_quantities(a)
+    print(summary(a, agreement, cq))
     if args.json:
         data = a.as_dict()
         data["theory_agreement_rad"] = agreement
-        data["contact_quantities"] = contact_summary(a)
+        data["contact_quantities"] = contact_summary(cq)
         atomic.write_json(args.json, data)
         print(f"wrote {args.json}")
     if args.plot:

@@ -15,6 +15,7 @@ from pathlib import Path
 from . import atomic
 from .analysis import analyze
 from .analyze_cmd import contact_summary, summary, theory_agreement
+from .contact import contact_quantities
 from .design import Design, load_design
 
 STEPS = ("analyze", "build", "check")
@@ -49,10 +50,11 @@ def pipeline(design: Design, out_dir: Path, principle: str = "exact", samples: i
     progress(f"[1/{n}] conjugate analysis ({principle}) ...")
     a = analyze(design, principle, "envelope", samples)
     agreement = theory_agreement(a)
-    progress(summary(a, agreement))
+    cq = contact_quantities(a)
+    progress(summary(a, agreement, cq))
     data = a.as_dict()
     data["theory_agreement_rad"] = agreement
-    data["contact_quantities"] = contact_summary(a)
+    data["contact_quantities"] = contact_summary(cq)
     out_dir.mkdir(parents=True, exist_ok=True)
     atomic.write_json(out_dir / "analysis.json", data)
     from .plots import plot_analysis
