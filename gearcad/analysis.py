@@ -87,16 +87,20 @@ class ConjugateAnalysis:
                 "timings_s": self.timings}
 
 
-def tooth_point_path_radius(kin: Kinematics, point, cells: int = 4001) -> float:
-    """Largest radius in S2 reached by an S1 point over one lobe (dense scan, then refined)."""
+def tooth_point_path_radius(kin: Kinematics, points, cells: int = 4001) -> np.ndarray:
+    """Largest radius in S2 reached by each S1 point over one lobe (one dense scan of the
+    poses for all points, then a fine scan around each maximum)."""
+    pts = np.atleast_2d(np.asarray(points, dtype=float))
     lo, hi = kin.lobe
     t = np.linspace(lo, hi, cells)
-    r2 = kin.pose(t).place(np.asarray([point], dtype=float))[0]
-    rad = np.hypot(r2[:, 0], r2[:, 1])
-    k = int(np.argmax(rad))
-    tt = np.linspace(t[max(k - 1, 0)], t[min(k + 1, cells - 1)], 2001)
-    r2 = kin.pose(tt).place(np.asarray([point], dtype=float))[0]
-    return float(np.hypot(r2[:, 0], r2[:, 1]).max())
+    r2 = kin.pose(t, increasing=True).place(pts)
+    k = np.argmax(np.hypot(r2[..., 0], r2[..., 1]), axis=1)
+    out = np.empty(len(pts))
+    for i, ki in enumerate(k):
+        tt = np.linspace(t[max(ki - 1, 0)], t[min(ki + 1, cells - 1)], 2001)
+        r = kin.pose(tt, increasing=True).place(pts[i:i + 1])[0]
+        out[i] = np.hypot(r[:, 0], r[:, 1]).max()
+    return out
 
 
 def flank_masks(roots: Roots, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -125,9 +129,9 @@ def analyze(design: Design, principle: str = "exact", theory: str = "envelope",
     covered = depth > COVER_TOL
     t2 = time.perf_counter()
     # CS root and tip circles
-    fs_tip = max(tooth_point_path_radius(kin, profile.A),
-                 tooth_point_path_radius(kin, (-profile.A[0], profile.A[1])))
-    fs_root = tooth_point_path_radius(kin, profile.D)
+    tip_r, tip_l, root = tooth_point_path_radius(
+        kin, [profile.A, (-profile.A[0], profile.A[1]), profile.D])
+    fs_tip, fs_root = float(max(tip_r, tip_l)), float(root)
     root_radius = fs_tip + design.root_clearance
     free = ~covered & (roots.radius <= root_radius)
     concave_m, convex_m = flank_masks(roots, free)

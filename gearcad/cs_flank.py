@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -53,7 +54,7 @@ class CSFlank:
     exact_points: np.ndarray      # contact points ordered from the root circle to the tip circle
     z2: int
 
-    @property
+    @cached_property
     def flank_deviation(self) -> float:
         """Largest distance of the exact contact points from the fitted flank chain, mm."""
         return float(np.max(np.min([p.distance(self.exact_points) for p in self.flank_chain()],

@@ -82,21 +82,29 @@ class FlexsplinePlan(BaseSketchObject):
         super().__init__(Face(face))
 
 
+def _extrude_plan(part, plan, width: float, what: str, step: str, check: bool, attrs) -> object:
+    """Extrude a toothed plan once by ``width``; check the solid (unless ``check`` is off),
+    and copy the plan's defining numbers onto the part."""
+    with K.kernel_step(step):
+        solid = K.single_solid(K.prism(plan.wrapped, width), what)
+    part.volume_brep = K.check_valid(solid, what) if check else None
+    part.plan = plan
+    for k in attrs:
+        setattr(part, k, getattr(plan, k))
+    part.face_width = width
+    return solid
+
+
 class FlexsplineRim(BasePartObject):
     """The toothed rim alone: the FS plan extruded once by the face width."""
 
     def __init__(self, analysis, dims, check: bool = True, mode=None):
-        plan = FlexsplinePlan(analysis, dims)
-        with K.kernel_step("flexspline rim (flexspline.face_width)"):
-            solid = K.single_solid(K.prism(plan.wrapped, dims.face_width), "flexspline rim")
         # inside Flexspline the fused part is checked instead (check=False); benchmarks time
         # the construction alone with check=False
-        self.volume_brep = K.check_valid(solid, "flexspline rim") if check else None
-        self.plan = plan
-        for k in ("z", "module", "pitch_radius", "neutral_radius", "root_radius", "tip_radius",
-                  "bore_radius", "outline_check"):
-            setattr(self, k, getattr(plan, k))
-        self.face_width = dims.face_width
+        solid = _extrude_plan(self, FlexsplinePlan(analysis, dims), dims.face_width,
+                              "flexspline rim", "flexspline rim (flexspline.face_width)", check,
+                              ("z", "module", "pitch_radius", "neutral_radius", "root_radius",
+                               "tip_radius", "bore_radius", "outline_check"))
         super().__init__(Solid(solid))
         self.label = "flexspline_rim"
 
@@ -213,16 +221,11 @@ class CircularSpline(BasePartObject):
     """The CS ring: its plan extruded once by the face width (z = 0 .. b)."""
 
     def __init__(self, analysis, dims, check: bool = True, mode=None):
-        plan = CircularSplinePlan(analysis, dims)
-        with K.kernel_step("circular spline (circular_spline.face_width)"):
-            solid = K.single_solid(K.prism(plan.wrapped, dims.face_width), "circular spline")
         # check=False only for timing the construction alone (benchmarks)
-        self.volume_brep = K.check_valid(solid, "circular spline") if check else None
-        self.plan = plan
-        for k in ("z", "module", "pitch_radius", "root_radius", "tip_radius", "outer_radius",
-                  "outline_check", "exact_spline"):
-            setattr(self, k, getattr(plan, k))
-        self.face_width = dims.face_width
+        solid = _extrude_plan(self, CircularSplinePlan(analysis, dims), dims.face_width,
+                              "circular spline", "circular spline (circular_spline.face_width)",
+                              check, ("z", "module", "pitch_radius", "root_radius", "tip_radius",
+                                      "outer_radius", "outline_check", "exact_spline"))
         self.dims = dims
         super().__init__(Solid(solid))
         self.label = "circular_spline"
