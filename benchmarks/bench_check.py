@@ -19,12 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from gearcad.analysis import analyze
-from gearcad.clearance import ClearanceEngine, cs_window, fs_right_side, sweep, tooth_phi, \
+from gearcad.core.analysis import analyze
+from gearcad.checks.clearance import ClearanceEngine, cs_window, fs_right_side, sweep, tooth_phi, \
     wg_angles
-from gearcad.design import load_design
-from gearcad.geometry2d import chain_points
-from gearcad.kinematics import make_kinematics
+from gearcad.core.design import load_design
+from gearcad.core.geometry2d import chain_points
+from gearcad.core.kinematics import make_kinematics
 
 REFERENCE = Path(__file__).resolve().parents[1] / "templates" / "hd20-i80-reference.toml"
 
@@ -91,8 +91,8 @@ def main(argv=None) -> int:
           f"{np.abs(base - ref)[clear].max() * 1e3:.4f} um (polyline chord 0.1 um)")
 
     if not args.no_3d:
-        from gearcad.check_cmd import DEFAULTS
-        from gearcad.mesh_check import check_3d
+        from gearcad.checks.pipeline import DEFAULTS
+        from gearcad.checks.interference_3d import check_3d
 
         t = time.perf_counter()
         r = check_3d(engine, angles=DEFAULTS["angles_3d"], tol=DEFAULTS["tessellation"])

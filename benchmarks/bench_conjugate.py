@@ -19,12 +19,12 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import brentq
 
-from gearcad.analysis import analyze
-from gearcad.conjugate import DEFAULT_SCAN, _scan_grid, solve_roots
-from gearcad.design import load_design
-from gearcad.kinematics import make_kinematics
-from gearcad.meshing import envelope_equation
-from gearcad.profile import ToothProfile
+from gearcad.core.analysis import analyze
+from gearcad.core.conjugate import DEFAULT_SCAN, _scan_grid, solve_roots
+from gearcad.core.design import load_design
+from gearcad.core.kinematics import make_kinematics
+from gearcad.core.meshing_equation import envelope_equation
+from gearcad.core.profile import ToothProfile
 
 REFERENCE = Path(__file__).resolve().parents[1] / "templates" / "hd20-i80-reference.toml"
 

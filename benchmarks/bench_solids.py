@@ -43,9 +43,9 @@ def main(argv=None) -> int:
     ap.add_argument("--no-full", action="store_true", help="skip the full reference build")
     args = ap.parse_args(argv)
 
-    from gearcad.analysis import analyze
-    from gearcad.design import load_design
-    from gearcad.solids.build_cmd import build_all
+    from gearcad.core.analysis import analyze
+    from gearcad.core.design import load_design
+    from gearcad.solids.build import build_all
     from gearcad.solids.dims import part_dims
     from gearcad.solids.parts import CircularSpline, FlexsplineRim
 

@@ -22,21 +22,21 @@ def reference_path() -> Path:
 
 @pytest.fixture(scope="session")
 def reference_design():
-    from gearcad.design import load_design
+    from gearcad.core.design import load_design
 
     return load_design(REFERENCE)
 
 
 @pytest.fixture(scope="session")
 def exact_analysis(reference_design):
-    from gearcad.analysis import analyze
+    from gearcad.core.analysis import analyze
 
     return analyze(reference_design, "exact", "envelope", 1001)
 
 
 @pytest.fixture(scope="session")
 def approximate_analysis(reference_design):
-    from gearcad.analysis import analyze
+    from gearcad.core.analysis import analyze
 
     return analyze(reference_design, "approximate", "envelope", 1001)
 
@@ -44,8 +44,8 @@ def approximate_analysis(reference_design):
 @pytest.fixture(scope="session")
 def engine(reference_design, exact_analysis):
     """The exact 2D clearance engine of the reference design (exact CS, exact motion)."""
-    from gearcad.clearance import ClearanceEngine
-    from gearcad.kinematics import make_kinematics
+    from gearcad.checks.clearance import ClearanceEngine
+    from gearcad.core.kinematics import make_kinematics
 
     a = exact_analysis
     return ClearanceEngine(a.profile, a.cs, make_kinematics(reference_design, "exact"))

@@ -1,4 +1,4 @@
-"""Issue 4: the exact 2D clearance engine and the backlash (theory.md section 6)."""
+"""The exact 2D clearance engine and the backlash (docs/theory.md section 6)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from gearcad.clearance import ClearanceEngine, RegionSDF, sweep, tooth_phi
-from gearcad.geometry2d import Arc, Line, rotate_chain
-from gearcad.kinematics import make_kinematics
+from gearcad.checks.clearance import ClearanceEngine, RegionSDF, sweep, tooth_phi
+from gearcad.core.geometry2d import Arc, Line, rotate_chain
+from gearcad.core.kinematics import make_kinematics
 
 
 # ---------------------------------------------------------------------------------------------
@@ -173,7 +173,7 @@ def test_backlash_first_ten_teeth_matches_brute_force(engine, reference_design, 
             c, b = clearance_and_backlash(a.profile, a.cs, pk, d.r_p1, left=left, h=1e-5)
             assert bl[f"clearance_{side}"][i] == pytest.approx(c, abs=5e-5), (i, side)
             assert bl[f"backlash_{side}"][i] == pytest.approx(b, abs=5e-5), (i, side)
-    # reference-design.md: the working (right) flank within about +-1 um, the opposite flank
+    # the published reference design (docs/reference-design.md): the working (right) flank within about +-1 um, the opposite flank
     # opening roughly linearly to about 0.034 mm at the tenth tooth
     assert np.abs(bl["backlash_right"]).max() < 1e-3
     assert bl["backlash_left"][9] == pytest.approx(0.034, abs=0.002)

@@ -10,9 +10,9 @@ import pytest
 pytest.importorskip("trimesh")
 pytest.importorskip("fcl")
 
-from gearcad.clearance import ClearanceEngine  # noqa: E402
-from gearcad.kinematics import make_kinematics  # noqa: E402
-from gearcad.mesh_check import DEFAULT_TOL, build_meshes, check_3d  # noqa: E402
+from gearcad.checks.clearance import ClearanceEngine  # noqa: E402
+from gearcad.core.kinematics import make_kinematics  # noqa: E402
+from gearcad.checks.interference_3d import DEFAULT_TOL, build_meshes, check_3d  # noqa: E402
 
 
 @pytest.fixture(scope="module")

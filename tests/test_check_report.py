@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from gearcad.check_cmd import check_all
+from gearcad.checks.pipeline import check_all
 from gearcad.cli import main
 
 

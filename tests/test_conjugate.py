@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 from conftest import load_reference_points
-from gearcad.analysis import analyze, distance_to_circle
-from gearcad.conjugate import solve_roots
-from gearcad.kinematics import make_kinematics
-from gearcad.meshing import envelope_equation, kinematic_equation
-from gearcad.profile import SEGMENTS, ToothProfile
+from gearcad.core.analysis import analyze, distance_to_circle
+from gearcad.core.conjugate import solve_roots
+from gearcad.core.kinematics import make_kinematics
+from gearcad.core.meshing_equation import envelope_equation, kinematic_equation
+from gearcad.core.profile import SEGMENTS, ToothProfile
 
-PUBLISHED = {  # reference-design.md: (centre, radius) of the least-squares CS arcs
+PUBLISHED = {  # the published reference design (docs/reference-design.md): (centre, radius) of the least-squares CS arcs
     "exact": {"convex": ((0.6747, 25.7926), 0.4990), "concave": ((-0.4367, 25.6047), 0.6273)},
     "approximate": {"convex": ((0.6834, 25.7988), 0.5087),
                     "concave": ((-0.4316, 25.6067), 0.6219)},
@@ -45,7 +45,7 @@ def test_contact_flags_match_independent_points(reference_design, profile, princ
     """The flags agree one for one. At one region boundary a point the independent data call
     contact is covered by 0.98 um (confirmed by a brute-force polygon test during
     development): below COVER_TOL, so contact here too, with its cover depth reported."""
-    from gearcad.conjugate import COVER_TOL, max_depth
+    from gearcad.core.conjugate import COVER_TOL, max_depth
 
     ref = load_reference_points(principle)
     r = solve_roots(reference_design, profile, np.unique(ref["s"]), principle)
@@ -175,7 +175,7 @@ def test_fitted_flank_stays_on_the_exact_conjugate(exact_analysis, approximate_a
 
 def test_too_little_deformation_has_no_conjugate(reference_design):
     """With half the deformation this tooth form has no envelope at all: a clean SolveError."""
-    from gearcad.errors import SolveError
+    from gearcad.core.errors import SolveError
 
     with pytest.raises(SolveError, match="fewer than 3 contact points"):
         analyze(replace(reference_design, w0=reference_design.w0 / 2), "exact", "envelope", 121)
@@ -192,8 +192,8 @@ def test_other_models_and_lobes(reference_design):
 def test_random_designs_fail_only_cleanly(reference_design):
     """Stability run: seeded random variations of the reference; each either analyses or ends
     in a GearcadError (never another exception)."""
-    from gearcad.design import derive_g1_offsets
-    from gearcad.errors import GearcadError
+    from gearcad.core.design import derive_g1_offsets
+    from gearcad.core.errors import GearcadError
 
     rng = np.random.default_rng(7)
     ok = 0

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from gearcad.contact import (ContactInputs, contact_quantities, dowson_higginson,
+from gearcad.engineering.contact import (ContactInputs, contact_quantities, dowson_higginson,
                              effective_modulus, hertz_line)
 
 

@@ -7,8 +7,8 @@ import tomllib
 
 import pytest
 
-from gearcad.design import design_from_dict, load_design
-from gearcad.errors import DesignError
+from gearcad.core.design import design_from_dict, load_design
+from gearcad.core.errors import DesignError
 
 
 @pytest.fixture(scope="module")

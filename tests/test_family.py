@@ -7,8 +7,8 @@ import sys
 
 import pytest
 
-from gearcad.errors import DesignError
-from gearcad.family import expand_member, load_family
+from gearcad.core.errors import DesignError
+from gearcad.family.members import expand_member, load_family
 
 
 def test_members_scale_with_the_module(reference_path):

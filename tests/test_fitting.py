@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from gearcad.errors import SolveError
-from gearcad.fitting import fit_circle, kasa_fit
+from gearcad.core.errors import SolveError
+from gearcad.core.fitting import fit_circle, kasa_fit
 
 
 def arc(c, r, a0, a1, n=200):

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from gearcad.geometry2d import Arc, Line, chain_gaps, chain_points, rotate_chain
+from gearcad.core.geometry2d import Arc, Line, chain_gaps, chain_points, rotate_chain
 
 
 def test_arc_distance_against_sampling():

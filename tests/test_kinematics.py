@@ -8,8 +8,8 @@ import pytest
 from scipy.integrate import quad
 from scipy.special import ellipeinc
 
-from gearcad.deformation import make_model, neutral_length_mismatch
-from gearcad.kinematics import ApproximateKinematics, ExactKinematics
+from gearcad.core.deformation import make_model, neutral_length_mismatch
+from gearcad.core.kinematics import ApproximateKinematics, ExactKinematics
 
 
 def test_F_matches_adaptive_quadrature(reference_design):

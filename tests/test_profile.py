@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from gearcad.design import derive_g1_offsets, g1_residuals
-from gearcad.profile import ToothProfile
+from gearcad.core.design import derive_g1_offsets, g1_residuals
+from gearcad.core.profile import ToothProfile
 
 
 @pytest.fixture(scope="module")
@@ -77,7 +77,7 @@ def test_no_straight_piece(reference_design):
     """hl = 0 with derived offsets: the arcs touch at B = C and the analysis still runs."""
     from dataclasses import replace
 
-    from gearcad.analysis import analyze
+    from gearcad.core.analysis import analyze
 
     t = derive_g1_offsets(reference_design.module, replace(reference_design.tooth, hl=0.0))
     d = replace(reference_design, tooth=t)

@@ -9,7 +9,7 @@ trimesh = pytest.importorskip("trimesh")
 def test_render_box(tmp_path):
     import matplotlib.image as mpimg
 
-    from gearcad.mesh_render import render
+    from gearcad.pictures.render import render
 
     stl = tmp_path / "box.stl"
     trimesh.creation.box((2, 3, 1)).export(stl)

@@ -6,8 +6,8 @@ import sys
 
 import pytest
 
-from gearcad.design import g1_residuals
-from gearcad.sensitivity import perturbed, sensitivity
+from gearcad.core.design import g1_residuals
+from gearcad.engineering.sensitivity import perturbed, sensitivity
 
 
 def test_convex_radius_offsets_both_flanks(reference_design):

@@ -14,7 +14,7 @@ from scipy.optimize import brentq
 pytest.importorskip("build123d")
 
 from gearcad.solids import export as E  # noqa: E402
-from gearcad.solids.build_cmd import build_all  # noqa: E402
+from gearcad.solids.build import build_all  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -393,8 +393,8 @@ def test_unknown_format_is_one_line(reference_path, tmp_path, capsys):
 
 
 def test_outline_check_catches_a_gap_and_an_arc_off_its_circle(exact_analysis):
-    from gearcad.errors import BuildError
-    from gearcad.geometry2d import Arc, Line
+    from gearcad.core.errors import BuildError
+    from gearcad.core.geometry2d import Arc, Line
     from gearcad.solids.outline import Piece, check_outline, cs_outline
 
     good = cs_outline(exact_analysis.cs)
@@ -431,7 +431,7 @@ def test_objects_work_in_builder_mode(parts, exact_analysis):
 
 def test_a_failing_export_leaves_nothing(reference_design, exact_analysis, tmp_path,
                                          monkeypatch):
-    from gearcad.errors import BuildError
+    from gearcad.core.errors import BuildError
 
     def boom(*a, **k):
         raise RuntimeError("disk full\nsecond line")

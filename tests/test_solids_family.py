@@ -13,7 +13,7 @@ pytest.importorskip("build123d")
 
 
 def _design(reference_path, z1, **sections):
-    from gearcad.design import design_from_dict
+    from gearcad.core.design import design_from_dict
 
     raw = tomllib.loads(reference_path.read_text())
     raw["gear"]["z_flexspline"] = z1
@@ -38,7 +38,7 @@ def _count_cylinders(shape, radius):
 
 @pytest.mark.parametrize("z1", [100, 160, 200, 320])
 def test_tooth_counts_build_valid_rims_and_rings(reference_path, z1):
-    from gearcad.analysis import analyze
+    from gearcad.core.analysis import analyze
     from gearcad.solids.dims import part_dims
     from gearcad.solids.parts import CircularSpline, FlexsplineRim
 
@@ -60,7 +60,7 @@ def test_tooth_counts_build_valid_rims_and_rings(reference_path, z1):
 
 
 def test_hat_type_flexspline_is_valid(reference_path):
-    from gearcad.analysis import analyze
+    from gearcad.core.analysis import analyze
     from gearcad.solids.dims import part_dims
     from gearcad.solids.parts import Flexspline
 
@@ -77,7 +77,7 @@ def test_hat_type_flexspline_is_valid(reference_path):
 def test_exact_spline_cs_is_valid_and_close_to_the_fitted_arcs(reference_path):
     """The exact-spline CS differs from the fitted-arc CS by the fit deviation only: the
     volume difference is below (flank area) * (largest fit deviation)."""
-    from gearcad.analysis import analyze
+    from gearcad.core.analysis import analyze
     from gearcad.solids.dims import part_dims
     from gearcad.solids.parts import CircularSpline
 
@@ -123,7 +123,7 @@ def test_flexspline_volume_is_rim_plus_pappus_body_minus_holes(reference_path, k
     profile) minus the bolt holes: the fuse neither loses nor doubles material."""
     import numpy as np
 
-    from gearcad.analysis import analyze
+    from gearcad.core.analysis import analyze
     from gearcad.solids.dims import part_dims
     from gearcad.solids.parts import Flexspline, _fs_body_profile
 

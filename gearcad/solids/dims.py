@@ -2,7 +2,7 @@
 and the cross-key checks (no CAD import here).
 
 ``d1 = m z1`` is the FS pitch diameter, ``d2 = m z2`` the CS pitch diameter. The FS rim's bore
-sits ``ds`` below the neutral line (the neutral line runs mid-rim, theory.md section 3), so the
+sits ``ds`` below the neutral line (the neutral line runs mid-rim, docs/theory.md section 3), so the
 bore radius is ``r_m - ds`` and the rim under the teeth is ``|D| - (r_m - ds)`` thick (about
 ``2 ds``). Every check raises a one-line :class:`~gearcad.errors.DesignError` naming the key and
 the limit.
@@ -15,9 +15,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ..design import Design
-from ..errors import DesignError
-from ..profile import ToothProfile
+from gearcad.core.design import Design
+from gearcad.core.errors import DesignError
+from gearcad.core.profile import ToothProfile
 
 
 @dataclass(frozen=True)
@@ -240,7 +240,7 @@ def wave_generator_dims(design: Design, model, fs_face_width: float) -> WaveGene
 
 
 def part_dims(design: Design, analysis) -> PartDims:
-    from ..deformation import make_model
+    from gearcad.core.deformation import make_model
 
     fs = flexspline_dims(design, analysis.profile)
     cs = circular_spline_dims(design, analysis.cs, fs.face_width)

@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_path
-from ..errors import BuildError
-from ..geometry2d import Arc, Line
+from gearcad.core.outputs import atomic_path
+from gearcad.core.errors import BuildError
+from gearcad.core.geometry2d import Arc, Line
 
 STL_FLANK_TOLERANCE = 1e-5   # mm, chord error on the tooth faces
 STL_BODY_TOLERANCE = 1e-3    # mm, chord error elsewhere
@@ -218,7 +218,7 @@ def export_dxf(analysis, path) -> Path:
     rim and of the CS ring, for wire EDM). The CS always uses the fitted arcs."""
     import ezdxf
 
-    from .outline import cs_outline, cs_space_closed, fs_outline, fs_tooth_closed
+    from gearcad.solids.outline import cs_outline, cs_space_closed, fs_outline, fs_tooth_closed
 
     d = analysis.design
     doc = ezdxf.new("R2010", setup=False)

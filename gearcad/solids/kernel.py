@@ -27,9 +27,9 @@ from OCP.TopoDS import TopoDS, TopoDS_Compound, TopoDS_Shape
 from OCP.BRep import BRep_Builder
 from OCP.collections import List_TopoDS_Shape as TopTools_ListOfShape
 
-from ..errors import BuildError
-from ..geometry2d import Arc, Line
-from .outline import Piece, Spline2D
+from gearcad.core.errors import BuildError
+from gearcad.core.geometry2d import Arc, Line
+from gearcad.solids.outline import Piece, Spline2D
 
 _Z = gp_Dir(0, 0, 1)
 _MZ = gp_Dir(0, 0, -1)

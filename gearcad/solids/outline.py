@@ -1,6 +1,6 @@
 """Closed 2D outlines of the toothed parts in the gear frame, as exact primitives (no CAD).
 
-Gear frame = S2 of theory.md section 3 for the CS; for the *undeformed* (manufactured) FS the
+Gear frame = S2 of docs/theory.md section 3 for the CS; for the *undeformed* (manufactured) FS the
 same axes, with FS tooth k the S1 tooth whose origin is moved to (0, r_m) and turned clockwise
 by ``k 2 pi / z1`` about the gear centre. In S1 the FS tip and root lines are straight; on the
 solid the tooth is closed by the **tip circle through A** and the **root circle through D**,
@@ -19,8 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import BuildError
-from ..geometry2d import Arc, Line, _mirror, _rot
+from gearcad.core.errors import BuildError
+from gearcad.core.geometry2d import Arc, Line, _mirror, _rot
 
 GAP_TOL = 1e-9        # mm: largest endpoint gap accepted between consecutive pieces
 ON_ARC_TOL = 1e-9     # mm: arc end points must lie on their circle
@@ -276,7 +276,7 @@ def signed_area(pieces: list[Piece]) -> float:
 
 
 def offset_curve(model, offset: float):
-    """Point and unit tangent functions of the deformed neutral curve (theory.md section 3:
+    """Point and unit tangent functions of the deformed neutral curve (docs/theory.md section 3:
     ``(rho sin g, rho cos g)``, major axis along +y, g clockwise) offset inward by ``offset``
     along its normal. The offset curve's tangent is the neutral curve's."""
     def tangent(g):

@@ -23,8 +23,8 @@ import math
 import numpy as np
 from build123d import BaseLineObject, BasePartObject, BaseSketchObject, Color, Face, Solid, Wire
 
-from . import kernel as K
-from .outline import (biarc_outline, check_outline, cs_outline, cs_space_pieces, fs_kink_tol,
+from gearcad.solids import kernel as K
+from gearcad.solids.outline import (biarc_outline, check_outline, cs_outline, cs_space_pieces, fs_kink_tol,
                       fs_outline, fs_tooth_pieces, offset_curve, signed_area)
 
 COLORS = {"flexspline": Color(0.72, 0.74, 0.78), "circular_spline": Color(0.35, 0.38, 0.45),

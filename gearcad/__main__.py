@@ -1,0 +1,7 @@
+"""``python -m gearcad``: the command line."""
+
+import sys
+
+from gearcad.cli import main
+
+sys.exit(main())

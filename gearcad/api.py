@@ -1,0 +1,238 @@
+"""The Python API: design, analyse, build, check and run the main job from a script.
+
+    import gearcad
+
+    design = gearcad.Design.from_toml("templates/hd20-i80-reference.toml")
+    variant = design.replace(name="hd20-i80-k11", kappa=1.1)
+    analysis = gearcad.analyze(variant)                  # numpy and scipy only
+    result = gearcad.check(analysis)                     # frozen CheckResult
+    parts = gearcad.build(analysis)                      # build123d solids (needs gearcad[cad])
+    parts.circular_spline.export_step("cs.step")
+
+Every function returns frozen results; lengths are mm and angles radians. The CAD, mesh and
+plotting libraries are imported only by the calls that need them. The command line is a thin
+layer over these functions.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from gearcad.core.analysis import ConjugateAnalysis
+from gearcad.core.analysis import analyze as _analyze
+from gearcad.core.design import Design
+
+#: the result of :func:`analyze`: roots, contact, conjugate regions and the fitted CS flank
+Analysis = ConjugateAnalysis
+
+Progress = Callable[[str], None] | None
+
+
+def analyze(design: Design, principle: str = "exact", theory: str = "envelope",
+            samples: int = 1001) -> Analysis:
+    """The conjugate analysis of ``design``: the CS tooth as the envelope of the FS tooth
+    family (``principle`` "exact" or "approximate"; ``theory`` "envelope" or "kinematic")."""
+    return _analyze(design, principle, theory, samples)
+
+
+# ---------------------------------------------------------------------------------------------
+# solids
+
+
+@dataclass(frozen=True)
+class PartModel:
+    """One solid (or the assembly) as a build123d object, with its measured volume."""
+
+    name: str
+    shape: Any                   # build123d Part or Compound
+    volume: float                # mm^3, measured on the B-rep
+
+    def export_step(self, path) -> Path:
+        """STEP AP214 with names and colours, written atomically."""
+        from gearcad.core.outputs import checked_output
+        from gearcad.solids.export import export_step
+
+        return export_step(self.shape, checked_output(path), pcurves=self.name != "assembly")
+
+    def export_stl(self, path, tolerance: float | None = None) -> Path:
+        """Binary STL, watertight; ``tolerance`` is the chord error in mm (default 1e-3)."""
+        from gearcad.core.outputs import checked_output
+        from gearcad.solids.export import STL_BODY_TOLERANCE, export_stl
+
+        tol = STL_BODY_TOLERANCE if tolerance is None else float(tolerance)
+        return export_stl(self.shape, checked_output(path), None, tol, tol)
+
+
+@dataclass(frozen=True)
+class Parts:
+    """The flexspline, circular spline and wave generator of one design, and their assembly."""
+
+    design: Design
+    analysis: Analysis
+    dims: Any                    # gearcad.solids.dims.PartDims
+    flexspline: PartModel
+    circular_spline: PartModel
+    wave_generator: PartModel
+    assembly: PartModel
+    outline_checks: dict = field(default_factory=dict)
+    seconds: float = 0.0
+
+    def volumes(self) -> dict[str, float]:
+        return {p.name: p.volume for p in (self.flexspline, self.circular_spline,
+                                            self.wave_generator)}
+
+    def shapes(self) -> dict[str, Any]:
+        return {p.name: p.shape for p in (self.flexspline, self.circular_spline,
+                                           self.wave_generator)}
+
+    def export(self, out_dir, formats=("step", "stl", "dxf"), stl_tolerance: float | None = None,
+               progress: Progress = None) -> dict[str, Path]:
+        """Everything ``gearcad build`` writes, into ``out_dir`` (complete or not at all)."""
+        from gearcad.solids.build import build_all
+
+        built = (self.dims, self.shapes(), self.outline_checks, self.seconds)
+        return build_all(self.design, self.analysis, out_dir, formats, stl_tolerance,
+                         progress=progress, built=built)
+
+    def to_cadquery(self) -> dict[str, Any]:
+        """The same OCCT shapes as ``cadquery.Workplane`` objects (needs ``gearcad[cadquery]``)."""
+        from gearcad.solids.cadquery_interop import to_workplanes
+
+        return to_workplanes(self.shapes())
+
+
+def build(analysis: Analysis, progress: Progress = None) -> Parts:
+    """The solids of ``analysis.design`` as build123d objects; every solid passes
+    ``is_valid``. Raises DesignError (bad part dimensions) or BuildError (kernel failure)."""
+    from gearcad.solids.build import make_parts, solid_volume
+    from gearcad.solids.export import assembly
+
+    dims, shapes, checks, seconds = make_parts(analysis.design, analysis, progress)
+    models = {name: PartModel(name, shape, solid_volume(shape)) for name, shape in shapes.items()}
+    asm = assembly(shapes)
+    return Parts(design=analysis.design, analysis=analysis, dims=dims,
+                 flexspline=models["flexspline"], circular_spline=models["circular_spline"],
+                 wave_generator=models["wave_generator"],
+                 assembly=PartModel("assembly", asm, sum(m.volume for m in models.values())),
+                 outline_checks=checks, seconds=seconds)
+
+
+# ---------------------------------------------------------------------------------------------
+# checks
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """The meshing verdict and the numbers behind it (lengths mm, angles rad)."""
+
+    name: str
+    verdict: str                 # "pass" or "interference"
+    verdict_text: str
+    min_clearance: float         # over the 2D sweep; negative: penetration depth
+    max_penetration: float
+    tolerance: float             # allowed penetration (the fitted arcs' deviation)
+    worst: dict                  # tooth, theta, phi, flank of the minimum clearance
+    backlash: tuple              # per tooth from the major axis (dicts)
+    teeth_in_contact: tuple[int, int]
+    report: dict = field(repr=False, default_factory=dict)
+    paths: dict = field(default_factory=dict)
+
+    @property
+    def meshes(self) -> bool:
+        return self.verdict == "pass"
+
+    def to_json(self) -> str:
+        from gearcad.core.outputs import json_default
+
+        return json.dumps(self.report, indent=2, default=json_default)
+
+
+def check(analysis: Analysis, out_dir=None, progress: Progress = None, *,
+          run_3d: bool = False, **settings) -> CheckResult:
+    """Place the FS teeth on the deformed neutral curve over the WG angles and check them
+    against the CS of ``analysis``: clearance map, backlash, trajectories, coning sections and
+    (``run_3d``) the trimesh/FCL check. ``settings``: ``angles``, ``angles_3d``,
+    ``tessellation``, ``contact_tol``, ``backlash_teeth``, ``coning``, ``cup_length``, as the
+    ``[check]`` keys. With ``out_dir`` the report is written to ``out_dir/check/``."""
+    from gearcad.checks import pipeline
+    from gearcad.checks.settings import resolve_settings
+
+    t0 = time.perf_counter()
+    s = resolve_settings(analysis.design, analysis.principle, run_3d, len(set(analysis.roots.s)),
+                         settings.pop("coning", None), **settings)
+    ctx = pipeline.run_stages(pipeline.prepare(analysis.design, s, analysis, progress))
+    report = pipeline.report_dict(ctx)
+    ctx.timings["total"] = time.perf_counter() - t0
+    report["timings_s"] = dict(ctx.timings)
+    if out_dir is not None:
+        pipeline.write_report(ctx, report, out_dir)
+    return check_result(report)
+
+
+def check_result(report: dict) -> CheckResult:
+    s = report["summary"]
+    return CheckResult(name=report["name"], verdict=s["verdict"], verdict_text=s["verdict_text"],
+                       min_clearance=s["min_clearance"], max_penetration=s["max_penetration"],
+                       tolerance=s["penetration_tolerance"], worst=dict(s["worst"]),
+                       backlash=tuple(report["backlash"]),
+                       teeth_in_contact=(s["teeth_in_contact_min"], s["teeth_in_contact_max"]),
+                       report=report, paths=dict(report.get("paths", {})))
+
+
+# ---------------------------------------------------------------------------------------------
+# the main job
+
+STEPS = ("analyze", "build", "check")
+
+
+def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
+        formats=("step", "stl", "dxf"), angles: int | None = None, run_3d: bool = True,
+        steps=STEPS, progress: Progress = print) -> dict:
+    """The main job: analysis, solids and checks of one design into ``out_dir``
+    (``analysis.json``, ``conjugate.png``, the solids, ``check/``); returns what it wrote."""
+    from gearcad.core import outputs
+    from gearcad.engineering.analysis_report import analysis_record, summary
+    from gearcad.engineering.contact import contact_quantities
+    from gearcad.core.analysis import theory_agreement
+
+    say = progress or (lambda *_: None)
+    out_dir = Path(out_dir)
+    result: dict = {"name": design.name, "out": str(out_dir)}
+    n = len(steps)
+    say(f"[1/{n}] conjugate analysis ({principle}) ...")
+    a = analyze(design, principle, "envelope", samples)
+    agreement = theory_agreement(a)
+    cq = contact_quantities(a)
+    say(summary(a, agreement, cq))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    outputs.write_json(out_dir / "analysis.json", analysis_record(a, agreement, cq))
+    from gearcad.pictures.conjugate import plot_analysis
+
+    plot_analysis(a, out_dir / "conjugate.png")
+    say(f"  wrote {out_dir / 'analysis.json'}, {out_dir / 'conjugate.png'}")
+    result["analysis"] = {"concave": a.cs.concave.as_dict(),
+                          "convex": a.cs.convex.as_dict() if a.cs.convex else None,
+                          "root_radius": a.cs.root_radius, "tip_radius": a.cs.tip_radius}
+    k = 1
+    if "build" in steps:
+        k += 1
+        say(f"[{k}/{n}] solids ...")
+        from gearcad.solids.build import build_all
+
+        result["build"] = build_all(design, a, out_dir, formats=tuple(formats), progress=progress)
+    if "check" in steps:
+        k += 1
+        say(f"[{k}/{n}] meshing checks ...")
+        from gearcad.checks.pipeline import check_all
+
+        report = check_all(design, out_dir, angles=angles, cs_principle=principle,
+                           progress=progress, analysis=a, run_3d=run_3d)
+        # the full report is check/report.json; the job's result keeps the verdict and paths
+        result["check"] = {k2: report[k2] for k2 in ("summary", "backlash", "paths", "timings_s")
+                           if k2 in report}
+    return result
+

@@ -1,0 +1,395 @@
+"""Exact 2D meshing clearance between the placed FS tooth and the CS (docs/theory.md section 6).
+
+numpy/scipy only. Everything is in mm and rad.
+
+Definitions
+-----------
+- The **right side** of the FS tooth is the open chain, in S1: half tip line ``(0, y_tip) -> A``,
+  convex arc AB, tangent BC, concave arc CD, root line ``D -> (pi m / 2, ds)``. The left side is
+  its mirror image. The kinematics and the CS are symmetric about ``x2 = 0``, so the left side
+  at ``phi`` is the mirror image of the right side at ``-phi``: ``c_left(phi) = c_right(-phi)``.
+- The **CS** near tooth space 0 is the chain, in S2: tip arc of space -1, left flank of space 0
+  (tip -> root), root arc of space 0, right flank (root -> tip), tip arc, left flank of space 1
+  and its root arc (material on the left of the direction of travel).
+- **Signed distance to the CS** (:class:`RegionSDF`): the unsigned distance is the minimum of
+  the closed-form distances to the chain's arcs and lines; its sign is that of the nearest
+  piece: the side of the piece when the foot of the perpendicular lies inside it, the convexity
+  of the corner when the nearest point is a corner (a point whose nearest point is a convex
+  corner of the material is outside it, a reflex corner inside). Positive in the tooth space,
+  negative inside the CS material.
+- **Signed clearance of one side** (:func:`side_clearance`): the minimum, over closed-form
+  candidate points, of the signed distance. Candidates are the end points of the FS pieces,
+  the critical points of each FS piece with respect to each CS circle or line (on an FS arc the
+  two points on the line of centres, or at the CS line's normal; on an FS line the foot of the
+  perpendicular from a CS arc's centre), and the CS corners measured to the FS side (sign from
+  :meth:`ToothProfile.depth`). Where the side is clear this is exactly the minimum distance
+  between the two outlines (every pair of pieces attains its minimum at one of these
+  configurations). Where it interferes it is minus the depth of the deepest such point of one
+  outline inside the other: exact for the penetration of one arc into a conforming arc, an end
+  point or a corner, which is how micrometre interference looks on these teeth.
+- **Circumferential backlash** of a side: the rigid rotation of the placed tooth about the gear
+  centre that closes its gap (clockwise for the right side, counter-clockwise for the left),
+  times the FS pitch radius ``r_p1``; negative where the side interferes (the rotation that
+  separates it). NaN where no rotation up to half a CS pitch brings the side into contact.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from gearcad.core.geometry2d import Arc, Line, rotate_chain
+from gearcad.core.conjugate import refine_brackets
+from gearcad.core.kinematics import ExactKinematics, Pose
+
+G1_TURN = 1e-9   # rad: corners turning less than this are treated as smooth
+
+
+# ---------------------------------------------------------------------------------------------
+# signed distance to a region bounded by a chain of arcs and lines
+
+
+def _cross(ax, ay, bx, by):
+    return ax * by - ay * bx
+
+
+class RegionSDF:
+    """Signed distance (positive on the right of the chain, i.e. outside the material, which
+    lies on the left of the direction of travel) to an open chain of exact primitives."""
+
+    def __init__(self, chain: list):
+        self.chain = list(chain)
+        n = len(self.chain)
+        turn = np.zeros(n + 1)
+        for j in range(1, n):
+            ta = self.chain[j - 1].tangent_at_end()
+            tb = self.chain[j].tangent_at_start()
+            turn[j] = float(_cross(ta[0], ta[1], tb[0], tb[1]))
+        # vertex sign: +1 convex corner of the material (left turn), -1 reflex, 0 smooth/open
+        self.vertex_sign = np.where(turn > G1_TURN, 1.0, np.where(turn < -G1_TURN, -1.0, 0.0))
+        self.vertices = np.array([p.start for p in self.chain] + [self.chain[-1].end])
+
+    def __call__(self, pts: np.ndarray) -> np.ndarray:
+        pts = np.asarray(pts, dtype=float)
+        px, py = pts[..., 0], pts[..., 1]
+        dv = [np.sqrt((px - vx) ** 2 + (py - vy) ** 2) for vx, vy in self.vertices]
+        best = np.full(px.shape, np.inf)
+        signed = np.zeros(px.shape)
+        for j, prim in enumerate(self.chain):
+            sx, sy = prim.start
+            ex, ey = prim.end
+            if isinstance(prim, Arc):
+                cx, cy = prim.center
+                sg = 1.0 if prim.sweep >= 0 else -1.0
+                rx, ry = px - cx, py - cy
+                r = np.sqrt(rx * rx + ry * ry)
+                on = ((sg * _cross(sx - cx, sy - cy, rx, ry) >= 0)
+                      & (sg * _cross(rx, ry, ex - cx, ey - cy) >= 0))
+                ext = sg * (r - prim.radius)
+            else:
+                dx, dy = ex - sx, ey - sy
+                L2 = dx * dx + dy * dy
+                u = ((px - sx) * dx + (py - sy) * dy) / L2
+                on = (u >= 0) & (u <= 1)
+                ext = -_cross(dx, dy, px - sx, py - sy) / math.sqrt(L2)
+            ds, de = dv[j], dv[j + 1]
+            use_s = ds <= de
+            d = np.where(on, np.abs(ext), np.where(use_s, ds, de))
+            closer = d < best
+            if not closer.any():
+                continue
+            vs = np.where(use_s, self.vertex_sign[j], self.vertex_sign[j + 1])
+            sgn = np.where(on | (vs == 0), np.sign(ext), vs)
+            best = np.where(closer, d, best)
+            signed = np.where(closer, sgn * d, signed)
+        return signed
+
+
+# ---------------------------------------------------------------------------------------------
+# the two sides
+
+
+def fs_right_side(profile) -> list:
+    """Right side of the FS tooth in S1 (see the module docstring)."""
+    th = profile.tooth
+    x_half = math.pi * profile.module / 2
+    return [Line((0.0, profile.y_tip), profile.A), *profile.flank_chain(),
+            Line(profile.D, (x_half, th.ds))]
+
+
+def cs_window(cs) -> list:
+    """The CS outline around tooth space 0, S2, material on the left (module docstring)."""
+    pitch = cs.tooth_space_angle
+    sp0 = cs.space_chain()                       # left0 (3), root0, right0 (3), tip0
+    n_flank = len(cs.flank_chain())
+    tip_m1 = rotate_chain(sp0, -pitch)[-1]
+    sp1 = rotate_chain(sp0, pitch)
+    return [tip_m1, *sp0, *sp1[:n_flank + 1]]
+
+
+@dataclass(frozen=True)
+class _FSPieces:
+    """FS side pieces as arrays in S1 for the candidate construction."""
+
+    arcs: list      # (center, radius, start_dir, end_dir, sweep_sign)
+    lines: list     # (start, end)
+    ends: np.ndarray
+
+
+def _fs_pieces(side: list) -> _FSPieces:
+    arcs, lines = [], []
+    for p in side:
+        if isinstance(p, Arc):
+            c = np.asarray(p.center)
+            arcs.append((c, p.radius, np.subtract(p.start, c), np.subtract(p.end, c),
+                         1.0 if p.sweep >= 0 else -1.0))
+        else:
+            lines.append((np.asarray(p.start), np.asarray(p.end)))
+    ends = np.array([p.start for p in side] + [side[-1].end])
+    return _FSPieces(arcs, lines, ends)
+
+
+class ClearanceEngine:
+    """Signed clearance of the FS tooth sides against a CS flank, vectorised over poses.
+
+    ``kin`` must be the exact kinematics (the real motion); ``cs`` is the :class:`CSFlank` of
+    either principle.
+    """
+
+    def __init__(self, profile, cs, kin: ExactKinematics, table_cells: int = 2049):
+        self.profile = profile
+        self.cs = cs
+        self.kin = kin
+        self.design = kin.design
+        self.side = fs_right_side(profile)
+        self.fs = _fs_pieces(self.side)
+        self.window = cs_window(cs)
+        self.sdf = RegionSDF(self.window)
+        self.cs_circles = [(np.asarray(p.center), p.radius) for p in self.window
+                           if isinstance(p, Arc)]
+        self.cs_lines = [(np.asarray(p.start), np.asarray(p.end)) for p in self.window
+                         if isinstance(p, Line)]
+        # CS corners (joints that are not smooth), measured against the FS side
+        corner = self.sdf.vertex_sign != 0
+        self.cs_corners = self.sdf.vertices[corner]
+        lo, hi = kin.lobe
+        self._g = np.linspace(lo - 0.05, hi + 0.05, table_cells)
+        self._F = kin.F_sorted(self._g)
+
+    # ---------------------------------------------------------------------------------------
+    @property
+    def lobe_period(self) -> float:
+        return 2 * math.pi / self.design.lobes
+
+    def reduce(self, phi) -> np.ndarray:
+        """Undeformed positions reduced to the lobe around the major axis, [-pi/n, pi/n)."""
+        p = self.lobe_period
+        return (np.asarray(phi, dtype=float) + p / 2) % p - p / 2
+
+    def poses(self, phi) -> Pose:
+        """Exact poses at undeformed positions ``phi`` (inside one lobe): table start, then
+        Newton on the anchored Gauss-Legendre F (to rounding)."""
+        phi = np.atleast_1d(np.asarray(phi, dtype=float))
+        g = np.interp(phi, self._F, self._g)
+        kin = self.kin
+        for _ in range(3):
+            k = np.clip(np.searchsorted(self._g, g), 1, len(self._g) - 1)
+            k = np.where(np.abs(self._g[k - 1] - g) < np.abs(self._g[k] - g), k - 1, k)
+            anchor = (self._g[k], self._F[k])
+            g = g - (kin.F(g, anchor) - phi) / kin._dF(g)
+        k = np.clip(np.searchsorted(self._g, g), 1, len(self._g) - 1)
+        return kin.pose(g, anchor=(self._g[k], self._F[k]))
+
+    # ---------------------------------------------------------------------------------------
+    def _candidates(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+        """The valid FS candidate points of every pose: pose index (K,) and S1 point (K, 2)."""
+        c, s = np.cos(pose.psi), np.sin(pose.psi)
+        ox, oy = pose.o2
+        M = pose.psi.size
+        every = np.arange(M)
+        idx, pts = [], []
+        for e in self.fs.ends:
+            idx.append(every)
+            pts.append(np.broadcast_to(e, (M, 2)))
+        # CS circle centres and CS line normals in S1, per pose
+        centres = []
+        for cc, _ in self.cs_circles:
+            dx, dy = cc[0] - ox, cc[1] - oy
+            centres.append((dx * c - dy * s, dx * s + dy * c))
+        normals = []
+        for a, b in self.cs_lines:
+            t = (b - a) / np.hypot(*(b - a))
+            normals.append((-t[1] * c - t[0] * s, -t[1] * s + t[0] * c))
+        for (ca, ra, sd, ed, sg) in self.fs.arcs:
+            dirs = []
+            for cx, cy in centres:
+                vx, vy = cx - ca[0], cy - ca[1]
+                n = np.sqrt(vx * vx + vy * vy)
+                dirs += [(vx / n, vy / n), (-vx / n, -vy / n)]
+            for nx, ny in normals:
+                dirs += [(nx, ny), (-nx, -ny)]
+            for vx, vy in dirs:
+                valid = ((sg * _cross(sd[0], sd[1], vx, vy) >= 0)
+                         & (sg * _cross(vx, vy, ed[0], ed[1]) >= 0))
+                if valid.any():
+                    v = valid
+                    idx.append(every[v])
+                    pts.append(np.column_stack([ca[0] + ra * vx[v], ca[1] + ra * vy[v]]))
+        for (a, b) in self.fs.lines:
+            d = b - a
+            L2 = float(d @ d)
+            for cx, cy in centres:
+                u = ((cx - a[0]) * d[0] + (cy - a[1]) * d[1]) / L2
+                v = (u > 0) & (u < 1)
+                if v.any():
+                    idx.append(every[v])
+                    pts.append(a + u[v][:, None] * d)
+        return np.concatenate(idx), np.concatenate(pts)
+
+    def _side_fs_distance(self, q: np.ndarray) -> np.ndarray:
+        """Unsigned distance of S1 points (N, 2) to the FS right side."""
+        return np.min([p.distance(q) for p in self.side], axis=0)
+
+    def right_clearance(self, pose: Pose, chunk: int = 8192) -> np.ndarray:
+        """Signed clearance (mm) of the FS right side at each pose (module docstring)."""
+        M = pose.psi.size
+        out = np.empty(M)
+        for lo in range(0, M, chunk):
+            sl = slice(lo, min(M, lo + chunk))
+            p = _take_pose(pose, sl)
+            m = p.psi.size
+            idx, q1 = self._candidates(p)
+            c, s = np.cos(p.psi)[idx], np.sin(p.psi)[idx]
+            x2 = q1[:, 0] * c + q1[:, 1] * s + p.o2[0][idx]
+            y2 = -q1[:, 0] * s + q1[:, 1] * c + p.o2[1][idx]
+            best = np.full(m, np.inf)
+            np.minimum.at(best, idx, self.sdf(np.stack([x2, y2], axis=-1)))
+            # CS corners against the FS side (S1), sign from the FS material depth
+            q = p.to_tooth(self.cs_corners)                      # (V, m, 2)
+            qf = q.reshape(-1, 2)
+            dq = self._side_fs_distance(qf)
+            inside = (self.profile.depth(qf[:, 0], qf[:, 1]) > 0) & (qf[:, 0] >= 0)
+            dq = np.where(inside, -dq, dq).reshape(q.shape[:2]).min(axis=0)
+            out[sl] = np.minimum(best, dq)
+        return out
+
+    def clearance(self, phi, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
+        """(right, left) signed clearance at undeformed positions ``phi`` (any shape)."""
+        phi = np.asarray(phi, dtype=float)
+        red = self.reduce(phi).ravel()
+        both = np.concatenate([red, self.reduce(-red)])
+        c = self.right_clearance(self.poses(both), chunk)
+        n = red.size
+        return c[:n].reshape(phi.shape), c[n:].reshape(phi.shape)
+
+    # ---------------------------------------------------------------------------------------
+    def rotated_right(self, pose: Pose, delta) -> Pose:
+        """The pose rotated rigidly about the gear centre by ``delta`` (clockwise, rad)."""
+        gamma = pose.gamma + delta
+        o2 = np.stack([pose.rho * np.sin(gamma), pose.rho * np.cos(gamma)])
+        return replace(pose, gamma=gamma, psi=pose.psi + delta, o2=o2)
+
+    def backlash(self, phi, iterations: int = 60) -> dict:
+        """Backlash of teeth at undeformed positions ``phi`` (docs/theory.md section 6).
+
+        Returns normal clearance and circumferential backlash (mm) of both sides."""
+        phi = np.atleast_1d(np.asarray(phi, dtype=float))
+        red = self.reduce(phi)
+        both = np.concatenate([red, self.reduce(-red)])
+        pose = self.poses(both)
+        c0 = self.right_clearance(pose)
+        delta = self._closing_rotation(pose, c0, iterations)
+        n = red.size
+        rp1 = self.design.r_p1
+        return {"phi": phi, "clearance_right": c0[:n], "clearance_left": c0[n:],
+                "backlash_right": delta[:n] * rp1, "backlash_left": delta[n:] * rp1,
+                "rotation_right": delta[:n], "rotation_left": delta[n:]}
+
+    def _closing_rotation(self, pose: Pose, c0: np.ndarray, iterations: int,
+                          scan: int = 24) -> np.ndarray:
+        """The smallest rotation that closes the gap (``c(delta) = 0``): a coarse scan for the
+        first sign change (towards the CS flank for a gap, away from it for an interference),
+        then the vectorised bracket refinement of the conjugate solve on that bracket."""
+        half = 0.5 * self.cs.tooth_space_angle
+        gap = c0 >= 0
+        # a gap closes within half a pitch; an interference of depth e opens within a few e/r
+        reach = np.where(gap, half, np.minimum(half, 20 * np.abs(c0) / self.design.r_p1 + 1e-9))
+        sgn = np.where(gap, 1.0, -1.0)
+        a, fa = np.zeros_like(c0), c0.copy()
+        b, fb = np.full_like(c0, np.nan), np.full_like(c0, np.nan)
+        found = np.zeros(c0.shape, bool)
+        for k in range(1, scan + 1):
+            x = sgn * reach * (k / scan) ** 2
+            fx = self.right_clearance(self.rotated_right(pose, x))
+            hit = ~found & ((fx <= 0) == gap)
+            b = np.where(hit, x, b)
+            fb = np.where(hit, fx, fb)
+            keep = ~found & ~hit
+            a = np.where(keep, x, a)
+            fa = np.where(keep, fx, fa)
+            found |= hit
+            if found.all():
+                break
+        ok = found
+        b, fb = np.where(ok, b, a), np.where(ok, fb, fa)
+        idx = np.flatnonzero(ok)
+        root = np.full(c0.shape, np.nan)
+        if idx.size:
+            def closing(x, i):
+                return self.right_clearance(self.rotated_right(_take_pose(pose, i), x))
+
+            root[idx], _ = refine_brackets(closing, a[idx], b[idx], fa[idx], fb[idx], (idx,),
+                                           xtol=1e-15, maxiter=iterations)
+        return root
+
+
+def _take_pose(pose: Pose, i) -> Pose:
+    """The poses at indices (or a slice) ``i``."""
+    return Pose(t=pose.t[i], phi=pose.phi[i], phi1=pose.phi1[i], rho=pose.rho[i],
+                gamma=pose.gamma[i], mu=pose.mu[i], psi=pose.psi[i], psi_t=pose.psi_t[i],
+                o2=pose.o2[:, i], o2_t=pose.o2_t[:, i])
+
+
+# ---------------------------------------------------------------------------------------------
+# the sweep over teeth and WG angles
+
+
+def wg_angles(design, n: int) -> np.ndarray:
+    """``n`` WG turns relative to the CS, rad, over one lobe period of the tooth pattern
+    (a tooth passes through a whole lobe while the WG turns ``(2 pi / lobes) z1 / z2``),
+    end point excluded."""
+    span = 2 * math.pi / design.lobes * design.z1 / design.z2
+    return np.arange(n) * span / n
+
+
+def tooth_phi(design, teeth, theta) -> np.ndarray:
+    """Undeformed position of tooth ``i`` at WG turn ``theta``: ``2 pi i / z1 + (z2/z1) theta``
+    (docs/theory.md section 6); shape (teeth, angles)."""
+    teeth = np.asarray(teeth)[:, None]
+    theta = np.asarray(theta)[None, :]
+    return 2 * math.pi * teeth / design.z1 + design.z2 / design.z1 * theta
+
+
+@dataclass(frozen=True)
+class Sweep:
+    theta: np.ndarray            # WG turns relative to the CS, rad (angles,)
+    teeth: np.ndarray            # tooth indices (teeth,)
+    phi: np.ndarray              # undeformed positions reduced to the lobe (teeth, angles)
+    right: np.ndarray            # signed clearance, mm (teeth, angles)
+    left: np.ndarray
+
+    @property
+    def both(self) -> np.ndarray:
+        return np.minimum(self.right, self.left)
+
+
+def sweep(engine: ClearanceEngine, angles: int = 181, teeth=None) -> Sweep:
+    d = engine.design
+    teeth = np.arange(d.z1) if teeth is None else np.asarray(teeth)
+    theta = wg_angles(d, angles)
+    phi = engine.reduce(tooth_phi(d, teeth, theta))
+    right, left = engine.clearance(phi)
+    return Sweep(theta=theta, teeth=teeth, phi=phi, right=right, left=left)
+

@@ -1,0 +1,66 @@
+"""Linear coning of a cup flexspline: the 2D checks per face-width section.
+
+In a cup FS the radial deformation grows along the face width from the diaphragm side (the
+cup is a cone near the open end). The linear model takes the deformation proportional to the
+distance from the diaphragm: with the nominal ``w0`` acting at the middle of the face width,
+at distance ``L - b/2`` from the diaphragm (``L`` the cup length, ``b`` the face width, the
+teeth at the open end), the front (open end), middle and rear sections see
+
+    w_front = w0 L / (L - b/2),   w_middle = w0,   w_rear = w0 (L - b) / (L - b/2).
+
+Explicit factors may be given instead. Each section runs the exact 2D engine with its own
+``w0`` (the FS motion) against the one CS designed for the nominal ``w0``. numpy only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from gearcad.checks.clearance import ClearanceEngine, sweep
+from gearcad.core.kinematics import make_kinematics
+
+SECTIONS = ("front", "middle", "rear")
+
+
+def coning_factors(design, cup_length: float | None = None,
+                   face_width: float | None = None) -> tuple[float, float, float]:
+    """(front, middle, rear) factors on ``w0`` of the linear model (module docstring). Defaults:
+    the template's ``flexspline.face_width`` (else 0.1 pitch diameter) and a cup length of
+    0.6 pitch diameter (the solid layer's default)."""
+    fs = (design.parts or {}).get("flexspline", {}) or {}
+    b = face_width or fs.get("face_width") or 0.1 * 2 * design.r_p1
+    L = cup_length or fs.get("length") or 0.6 * 2 * design.r_p1
+    mid = L - b / 2
+    if mid <= 0:
+        raise ValueError("cup length must exceed half the face width")
+    return (L / mid, 1.0, (L - b) / mid)
+
+
+def coning_check(design, profile, cs, factors, angles: int = 181,
+                 backlash_teeth: int = 10) -> list[dict]:
+    """One 2D sweep per section; returns per section its summary and backlash table."""
+    out = []
+    for name, f in zip(SECTIONS, factors):
+        var = replace(design, w0=design.w0 * f)
+        eng = ClearanceEngine(profile, cs, make_kinematics(var, "exact"))
+        sw = sweep(eng, angles)
+        both = sw.both
+        bl = eng.backlash(2 * math.pi * np.arange(backlash_teeth) / design.z1)
+        k = np.unravel_index(int(np.argmin(both)), both.shape)
+        out.append({"section": name, "factor": float(f), "w0": var.w0,
+                    "min_clearance": float(both.min()),
+                    "max_penetration": float(max(0.0, -both.min())),
+                    "worst_tooth": int(sw.teeth[k[0]]), "worst_theta": float(sw.theta[k[1]]),
+                    "worst_phi": float(sw.phi[k]),
+                    "interfering_pairs": int((both < 0).sum()),
+                    "backlash_right": [_num(x) for x in bl["backlash_right"]],
+                    "backlash_left": [_num(x) for x in bl["backlash_left"]]})
+    return out
+
+
+def _num(v) -> float | None:
+    v = float(v)
+    return v if math.isfinite(v) else None

@@ -1,0 +1,238 @@
+"""3D interference check with trimesh and python-fcl (docs/theory.md section 6, last item).
+
+The only check module that imports trimesh (lazily, inside the functions). The FS tooth is
+tessellated once, as two prisms (its right half and its left half, so that each flank gets
+its own verdict), and placed per tooth and WG angle by a rigid transform; the CS is one prism
+of its whole toothed ring. Both are extruded over the face width.
+
+- Tessellation: every arc becomes chords with a sagitta of at most ``tol`` (mm), so each
+  outline moves by at most ``tol`` and a 3D clearance differs from the exact 2D one by at most
+  ``2 tol``: where ``|c_2D| < 2 tol`` the two verdicts may legitimately disagree.
+- Clear pairs: fcl's distance between the two BVH meshes (exact for the triangles).
+- Colliding pairs: fcl reports the collision, but its mesh-mesh ``penetration_depth`` has no
+  global meaning (fcl issues #491, #574: it is local to one triangle pair, and the signed
+  distance of meshes in collision is 0). The depth is therefore measured as the deepest vertex
+  of the placed FS half-tooth inside the CS mesh (trimesh signed distance); it samples the
+  overlap at the chord vertices, so it can fall short of the true depth by the overlap's
+  variation between two vertices.
+
+Global placement (tooth ``i`` at WG turn ``theta`` relative to the CS): its undeformed position
+``phi = 2 pi i / z1 + (z2/z1) theta`` is reduced to the lobe ``l`` it lies in, the tooth is
+placed in the frame of CS space ``j = i + l (z2 - z1) / n`` by the exact pose, and that frame is
+turned clockwise by ``j 2 pi / z2``: the ring is not re-framed per tooth.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from gearcad.checks.clearance import ClearanceEngine, fs_right_side, tooth_phi, wg_angles
+from gearcad.core.geometry2d import chain_points
+
+DEFAULT_TOL = 2e-5   # mm: 0.02 um chord sagitta; 2D/3D agreement band 2 tol = 0.04 um
+
+
+def _extrude(poly_xy: np.ndarray, height: float, holes=()):
+    import trimesh
+    from shapely.geometry import Polygon
+
+    poly = Polygon(poly_xy, holes=list(holes))
+    if not poly.is_valid:
+        from shapely.validation import explain_validity
+
+        raise ValueError(f"tessellated outline is not a valid polygon: {explain_validity(poly)}")
+    return trimesh.creation.extrude_polygon(poly, height)
+
+
+def fs_half_tooth_outline(profile, tol: float, rim: float = 0.1) -> np.ndarray:
+    """Closed outline in S1 of the right half of the FS tooth, down to ``rim`` below the root."""
+    side = fs_right_side(profile)
+    pts = chain_points(side, tol)
+    x_half = math.pi * profile.module / 2
+    y0 = profile.y_root - rim
+    end = np.array([[x_half, profile.y_root], [x_half, y0], [0.0, y0]])
+    return np.vstack([pts, end])
+
+
+def cs_ring_outline(cs, tol: float) -> np.ndarray:
+    """The toothed inner outline of the CS ring (all ``z2`` spaces), S2, closed polyline."""
+    one = chain_points(cs.space_chain(), tol)
+    step = cs.tooth_space_angle
+    out = []
+    for k in range(cs.z2):
+        c, s = math.cos(k * step), math.sin(k * step)
+        out.append(np.column_stack([one[:, 0] * c + one[:, 1] * s,
+                                    -one[:, 0] * s + one[:, 1] * c]))
+    return np.vstack(out)
+
+
+def cs_local_outline(cs, tol: float, spaces: int = 1) -> np.ndarray:
+    """Closed outline of the CS material around spaces ``-spaces .. spaces`` (S2 of space 0)."""
+    one = chain_points(cs.space_chain(), tol)
+    step = cs.tooth_space_angle
+    parts = []
+    for k in range(-spaces, spaces + 1):
+        c, s = math.cos(k * step), math.sin(k * step)
+        parts.append(np.column_stack([one[:, 0] * c + one[:, 1] * s,
+                                      -one[:, 0] * s + one[:, 1] * c]))
+    open_line = np.vstack(parts)
+    R = cs.root_radius + 1.0
+    g = np.linspace(np.arctan2(*open_line[-1]), np.arctan2(*open_line[0]), 64)
+    return np.vstack([open_line, np.column_stack([R * np.sin(g), R * np.cos(g)])])
+
+
+@dataclass
+class MeshModels:
+    fs_right: object
+    fs_left: object
+    cs: object
+    cs_local: object
+    tol: float
+    face_width: float
+    n_faces: dict
+
+
+def build_meshes(engine: ClearanceEngine, tol: float = DEFAULT_TOL,
+                 face_width: float = 1.0) -> MeshModels:
+    """FS half-tooth prisms (S1) and the CS ring prism (S2), extruded over ``face_width``.
+
+    The extrusion length does not change a prismatic verdict; a short one keeps the BVH
+    boxes tight."""
+    right = fs_half_tooth_outline(engine.profile, tol)
+    left = right[::-1] * [-1.0, 1.0]
+    ring = cs_ring_outline(engine.cs, tol)
+    R_out = engine.cs.root_radius + 1.0
+    a = np.linspace(0, 2 * math.pi, 721)[:-1]
+    outer = np.column_stack([R_out * np.sin(a), R_out * np.cos(a)])
+    fr = _extrude(right, face_width)
+    fl = _extrude(left, face_width)
+    cs = _extrude(outer, face_width, holes=[ring])
+    local = _extrude(cs_local_outline(engine.cs, tol)[::-1], face_width)
+    return MeshModels(fr, fl, cs, local, tol, face_width,
+                      {"fs_half_tooth": len(fr.faces), "cs_ring": len(cs.faces)})
+
+
+def _transform(psi: float, ox: float, oy: float, space_angle: float) -> np.ndarray:
+    """4x4: S1 -> space frame (pose) -> global CS frame (clockwise by ``space_angle``)."""
+    c, s = math.cos(psi), math.sin(psi)
+    A = np.array([[c, s], [-s, c]])
+    t = np.array([ox, oy])
+    cg, sg = math.cos(space_angle), math.sin(space_angle)
+    Rg = np.array([[cg, sg], [-sg, cg]])
+    T = np.eye(4)
+    T[:2, :2] = Rg @ A
+    T[:2, 3] = Rg @ t
+    return T
+
+
+def check_3d(engine: ClearanceEngine, angles: int = 181, zone: float | None = None,
+             tol: float = DEFAULT_TOL, teeth=None, theta=None, progress=None,
+             models: MeshModels | None = None) -> dict:
+    """3D verdicts for the FS teeth in the engagement zone of the major axis at ``-theta``.
+
+    ``zone``: largest ``|phi|`` (rad) checked (default: where the FS tip circle reaches the CS
+    tip circle). Only the lobe of the first major axis is checked (the other lobes are its
+    copies by the WG symmetry). Returns per pair the 3D and 2D clearance of both flanks (mm)
+    and the disagreements."""
+    import trimesh  # noqa: F401  (fails early with a clear ImportError)
+    from trimesh.collision import CollisionManager
+
+    t0 = time.perf_counter()
+    d = engine.design
+    models = models or build_meshes(engine, tol)
+    t_mesh = time.perf_counter() - t0
+    manager = CollisionManager()
+    manager.add_object("cs", models.cs)
+    if zone is None:
+        zone = engagement_zone(engine)
+    theta = wg_angles(d, angles) if theta is None else np.asarray(theta, float)
+    teeth = np.arange(d.z1) if teeth is None else np.asarray(teeth)
+    phi = tooth_phi(d, teeth, theta)
+    period = engine.lobe_period
+    lobe = np.floor(phi / period + 0.5)
+    red = phi - lobe * period
+    sel = (np.abs(red) <= zone) & (lobe % d.lobes == 0)
+    ti, ai = np.nonzero(sel)
+    red_s = red[ti, ai]
+    spaces = (teeth[ti] + lobe[ti, ai] * (d.z2 - d.z1) // d.lobes) % d.z2
+    c_right, c_left = engine.clearance(red_s)
+    pose = engine.poses(red_s)
+    nq = len(red_s)
+    out_r = np.empty(nq)
+    out_l = np.empty(nq)
+    fcl_depth = np.zeros((nq, 2))
+    collide = np.zeros((nq, 2), bool)
+    for k in range(nq):
+        T = _transform(pose.psi[k], pose.o2[0, k], pose.o2[1, k],
+                       spaces[k] * engine.cs.tooth_space_angle)
+        for j, (mesh, out) in enumerate(((models.fs_right, out_r), (models.fs_left, out_l))):
+            # fcl's BVH distance is exact for clear meshes and 0 for meshes in collision
+            dist = manager.min_distance_single(mesh, transform=T)
+            if dist > 0:
+                out[k] = dist
+                continue
+            hit, contacts = manager.in_collision_single(mesh, transform=T, return_data=True)
+            if hit:
+                collide[k, j] = True
+                fcl_depth[k, j] = max((c.depth for c in contacts), default=0.0)
+                # depth against the same ring piece in the space frame (a small mesh)
+                Tl = _transform(pose.psi[k], pose.o2[0, k], pose.o2[1, k], 0.0)
+                out[k] = -_vertex_depth(models.cs_local, mesh, Tl)
+            else:
+                out[k] = dist
+        if progress and (k + 1) % 500 == 0:
+            progress(f"  3D check: {k + 1}/{nq} tooth placements")
+    band = 2 * tol
+    c2 = np.stack([c_right, c_left], axis=1)
+    c3 = np.stack([out_r, out_l], axis=1)
+    verdict_2d = c2 < 0
+    verdict_3d = collide
+    differ = verdict_2d != verdict_3d
+    explained = differ & (np.abs(c2) <= band)
+    dev = np.abs(c3 - c2)
+    clear = ~collide & (c2 >= 0)
+    rows = []
+    for k, j in zip(*np.nonzero(differ | (dev > band + 1e-9) & clear)):
+        rows.append({"tooth": int(teeth[ti[k]]), "theta": float(theta[ai[k]]),
+                     "phi": float(red_s[k]), "flank": "right" if j == 0 else "left",
+                     "clearance_2d": float(c2[k, j]), "clearance_3d": float(c3[k, j]),
+                     "why": ("tessellation: |c_2D| within the chord band 2 tol"
+                             if explained[k, j] else "unexplained")})
+    return {
+        "tolerance": tol, "band": band, "zone_phi": zone, "pairs": int(nq),
+        "faces": models.n_faces, "mesh_time_s": t_mesh,
+        "time_s": time.perf_counter() - t0,
+        "tooth": teeth[ti], "theta": theta[ai], "phi": red_s,
+        "clearance_2d": c2, "clearance_3d": c3, "fcl_contact_depth": fcl_depth,
+        "max_clear_deviation": float(dev[clear].max()) if clear.any() else 0.0,
+        "collisions_3d": int(verdict_3d.sum()), "collide_3d": collide, "interferences_2d": int(verdict_2d.sum()),
+        "disagreements": rows,
+        "unexplained": int(sum(r["why"] == "unexplained" for r in rows)),
+    }
+
+
+def _vertex_depth(cs_mesh, mesh, T) -> float:
+    """Deepest vertex of the placed mesh inside ``cs_mesh`` (>= 0), mm, by trimesh's signed
+    distance. Both are prisms along z, so the vertices of one end are taken at mid-height
+    (off the caps, where the sign would be ambiguous)."""
+    from trimesh.proximity import signed_distance
+
+    v = mesh.vertices[np.isclose(mesh.vertices[:, 2], 0.0)] @ T[:3, :3].T + T[:3, 3]
+    v[:, 2] = 0.5 * float(np.ptp(cs_mesh.vertices[:, 2]))
+    sd = signed_distance(cs_mesh, v)
+    return float(max(sd.max(), 0.0))
+
+
+def engagement_zone(engine: ClearanceEngine) -> float:
+    """Largest |phi| at which the FS tip corner reaches the CS tip circle (plus a margin)."""
+    phi = np.linspace(0, engine.lobe_period / 2, 721)
+    pose = engine.poses(phi)
+    tip = pose.place(np.array([engine.profile.A]))[0]
+    r = np.hypot(tip[:, 0], tip[:, 1])
+    inside = phi[r >= engine.cs.tip_radius]
+    return float(min(inside.max() + 0.05, engine.lobe_period / 2)) if inside.size else 0.0
+

@@ -1,0 +1,311 @@
+"""The meshing check as a sequence of small named stages.
+
+``run_checks(design, out_dir, ...)`` resolves the settings, builds the exact 2D clearance engine
+(the FS always moves by the exact kinematics; the CS comes from the chosen principle) and runs
+the stages in order: 2D sweep, backlash, trajectories, coning sections, 3D interference check
+and the report. Each stage takes the :class:`CheckContext` and the results of the stages before
+it and returns its own result. The report (``report.html``, ``report.json`` and the PNG plots)
+is written into ``out_dir/check/`` atomically: the whole folder appears at once or not at all.
+Heavy layers (matplotlib, trimesh) are imported inside the stages that use them.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from gearcad.checks.settings import CheckSettings, resolve_settings
+from gearcad.core.design import Design
+
+
+@dataclass
+class CheckContext:
+    """What every stage reads: the design, its analysis, the settings and the 2D engine."""
+
+    design: Design
+    analysis: object
+    settings: CheckSettings
+    engine: object
+    kinematics: object
+    say: Callable[[str], None]
+    results: dict = field(default_factory=dict)
+    timings: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    sweep: object                 # gearcad.checks.clearance.Sweep
+    tolerance: float              # allowed penetration: the fitted arcs' deviation, mm
+    worst_index: tuple[int, int]
+    worst_flank: str
+    in_contact: np.ndarray        # teeth in contact per WG angle
+    max_penetration: float
+    verdict: str
+
+
+@dataclass(frozen=True)
+class BacklashResult:
+    lobe: dict                    # per tooth over one lobe (gearcad.checks.clearance)
+    table: list                   # the first ``backlash_teeth`` teeth from the major axis
+
+
+# ---------------------------------------------------------------------------------------------
+# stages
+
+
+def stage_sweep(ctx: CheckContext) -> SweepResult:
+    from gearcad.checks.clearance import sweep
+
+    s, d = ctx.settings, ctx.design
+    ctx.say(f"  check: 2D sweep, {d.z1} teeth x {s.angles} WG angles x 2 flanks ...")
+    sw = sweep(ctx.engine, s.angles)
+    both = sw.both
+    cs = ctx.analysis.cs
+    tol_pen = max(f.max_deviation for f in (cs.concave, cs.convex) if f is not None)
+    k = np.unravel_index(int(np.argmin(both)), both.shape)
+    max_pen = float(max(0.0, -both.min()))
+    verdict = "pass" if max_pen <= tol_pen else "interference"
+    ctx.say(f"  check: min clearance {both.min() * 1e3:.4f} um, max penetration "
+            f"{max_pen * 1e3:.4f} um (tolerance {tol_pen * 1e3:.4f} um): {verdict}")
+    return SweepResult(sweep=sw, tolerance=tol_pen, worst_index=(int(k[0]), int(k[1])),
+                       worst_flank="right" if sw.right[k] <= sw.left[k] else "left",
+                       in_contact=(both <= s.contact_tol).sum(axis=0),
+                       max_penetration=max_pen, verdict=verdict)
+
+
+def stage_backlash(ctx: CheckContext) -> BacklashResult:
+    d = ctx.design
+    ctx.say("  check: backlash ...")
+    half = d.z1 // (2 * d.lobes)
+    teeth = np.arange(-half, half + 1)
+    bl = ctx.engine.backlash(2 * math.pi * teeth / d.z1)
+    bl["tooth"] = teeth
+    first = [int(np.nonzero(teeth == i)[0][0]) for i in range(ctx.settings.backlash_teeth)]
+    table = [{"tooth": int(teeth[j]), "phi": float(bl["phi"][j]),
+              "clearance_right": float(bl["clearance_right"][j]),
+              "clearance_left": float(bl["clearance_left"][j]),
+              "backlash_right": _num(bl["backlash_right"][j]),
+              "backlash_left": _num(bl["backlash_left"][j])} for j in first]
+    return BacklashResult(lobe=bl, table=table)
+
+
+def stage_trajectories(ctx: CheckContext) -> dict:
+    from gearcad.checks.trajectory import trajectories
+
+    return trajectories(ctx.kinematics, ctx.analysis.profile)
+
+
+def stage_coning(ctx: CheckContext) -> list:
+    from gearcad.checks.coning import coning_check, coning_factors
+
+    s = ctx.settings
+    if not s.coning:
+        return []
+    factors = s.coning_factors or coning_factors(ctx.design, s.cup_length)
+    ctx.say("  check: coning sections " + ", ".join(f"{f:.4f}" for f in factors) + " x w0 ...")
+    return coning_check(ctx.design, ctx.analysis.profile, ctx.analysis.cs, factors, s.angles,
+                        s.backlash_teeth)
+
+
+def stage_interference_3d(ctx: CheckContext) -> dict | None:
+    s = ctx.settings
+    if not s.run_3d:
+        return None
+    from gearcad.checks.interference_3d import check_3d
+
+    ctx.say(f"  check: 3D mesh check, {s.angles_3d} WG angles, chord "
+            f"{s.tessellation * 1e3:g} um ...")
+    m3 = check_3d(ctx.engine, angles=s.angles_3d, tol=s.tessellation, progress=ctx.say)
+    ctx.say(f"  check: 3D: {m3['pairs']} placements, {m3['collisions_3d']} collisions vs "
+            f"{m3['interferences_2d']} 2D interferences, {len(m3['disagreements'])} "
+            f"disagreements ({m3['unexplained']} unexplained)")
+    return m3
+
+
+#: the check stages in the order they run; each result is stored under its name
+STAGES: tuple[tuple[str, Callable[[CheckContext], object]], ...] = (
+    ("sweep_2d", stage_sweep),
+    ("backlash", stage_backlash),
+    ("trajectories", stage_trajectories),
+    ("coning", stage_coning),
+    ("mesh_3d", stage_interference_3d),
+)
+
+
+# ---------------------------------------------------------------------------------------------
+# the report
+
+
+def summary_section(ctx: CheckContext) -> dict:
+    r: SweepResult = ctx.results["sweep_2d"]
+    sw, both, k = r.sweep, r.sweep.both, r.worst_index
+    return {
+        "min_clearance": float(both.min()), "max_penetration": r.max_penetration,
+        "penetration_tolerance": r.tolerance,
+        "penetration_tolerance_why": "largest deviation of the fitted CS arcs from the "
+                                     "exact conjugate points",
+        "verdict": r.verdict,
+        "verdict_text": ("no penetration beyond the fitted arcs' deviation"
+                         if r.verdict == "pass" else
+                         f"interference: {r.max_penetration * 1e3:.3f} um deep"),
+        "worst": {"tooth": int(sw.teeth[k[0]]), "theta": float(sw.theta[k[1]]),
+                  "phi": float(sw.phi[k]), "flank": r.worst_flank},
+        "interfering_pairs": int((sw.right < 0).sum() + (sw.left < 0).sum()),
+        "interfering_pairs_beyond_tolerance": int((sw.right < -r.tolerance).sum()
+                                                  + (sw.left < -r.tolerance).sum()),
+        "teeth_in_contact": r.in_contact.tolist(),
+        "teeth_in_contact_min": int(r.in_contact.min()),
+        "teeth_in_contact_max": int(r.in_contact.max()),
+    }
+
+
+DEFINITIONS = {
+    "clearance": "signed minimum distance of one side of the FS tooth (half tip line, "
+                 "flank, root line) to the CS outline; negative: depth of interference",
+    "backlash": "rotation about the gear centre that closes the gap, times r_p1",
+    "wg_angle": "WG turn relative to the CS over one lobe period of the tooth pattern",
+    "phi": "undeformed tooth position relative to the WG, reduced to the lobe",
+}
+
+
+def report_dict(ctx: CheckContext) -> dict:
+    """The report as plain data (``report.json``): settings, summary, tables and the map."""
+    d, s, res = ctx.design, ctx.settings, ctx.results
+    sw = res["sweep_2d"].sweep
+    both = sw.both
+    bl = res["backlash"]
+    traj = res["trajectories"]
+    report = {
+        "name": d.name, "cs_principle": s.cs_principle, "fs_motion": "exact",
+        "units": {"length": "mm", "angle": "rad"},
+        "settings": {"angles": s.angles, "teeth": int(d.z1), "contact_tol": s.contact_tol,
+                     "tessellation": s.tessellation,
+                     "angles_3d": s.angles_3d if s.run_3d else None},
+        "definitions": dict(DEFINITIONS),
+        "summary": summary_section(ctx),
+        "backlash": bl.table,
+        "backlash_lobe": {k: [_num(x) for x in np.asarray(v, float)] for k, v in bl.lobe.items()
+                          if k not in ("rotation_right", "rotation_left")},
+        "per_tooth": [{"tooth": int(i), "min_clearance_right": float(sw.right[j].min()),
+                       "min_clearance_left": float(sw.left[j].min()),
+                       "max_penetration": float(max(0.0, -both[j].min()))}
+                      for j, i in enumerate(sw.teeth)],
+        "map": {"theta": sw.theta.tolist(), "teeth": sw.teeth.tolist(),
+                "clearance_right": sw.right.tolist(), "clearance_left": sw.left.tolist()},
+        "coning": res["coning"],
+        "trajectories": {"A_max_radius": float(np.hypot(*traj["A"].T).max()),
+                         "A_min_radius": float(np.hypot(*traj["A"].T).min())},
+    }
+    m3 = res.get("mesh_3d")
+    if m3 is not None:
+        report["mesh_3d"] = {k: v for k, v in m3.items()
+                             if k not in ("tooth", "theta", "phi", "clearance_2d",
+                                          "clearance_3d", "fcl_contact_depth", "collide_3d")}
+        report["mesh_3d"]["fcl_contact_depth_note"] = (
+            "fcl's mesh-mesh penetration_depth is local to one triangle pair (fcl #491, #574); "
+            "the depth reported is the deepest FS vertex inside the CS mesh")
+    return report
+
+
+def write_report(ctx: CheckContext, report: dict, out_dir) -> Path:
+    """Plots, ``report.html`` and ``report.json`` into ``out_dir/check/`` (atomically)."""
+    from gearcad.checks import report as rep
+    from gearcad.checks.clearance import cs_window
+    from gearcad.core import outputs
+    from gearcad.core.geometry2d import chain_points
+
+    ctx.say("  check: plots and report ...")
+    t = time.perf_counter()
+    res, s, a = ctx.results, ctx.settings, ctx.analysis
+    r: SweepResult = res["sweep_2d"]
+    sw = r.sweep
+    target = Path(out_dir) / "check"
+    outline = chain_points(cs_window(a.cs), 1e-4)
+    with outputs.atomic_dir(target) as tmp:
+        tmp = Path(tmp)
+        name = f"{ctx.design.name} ({s.cs_principle} CS)"
+        figs = {
+            "backlash": rep.plot_backlash(res["backlash"].lobe, tmp / "backlash.png",
+                                          f"Backlash per tooth: {name}"),
+            "interference_map": rep.plot_map(sw.theta, sw.teeth, sw.both,
+                                             tmp / "interference_map.png",
+                                             f"Clearance map: {name}", threshold=r.tolerance),
+            "trajectories": rep.plot_trajectories(res["trajectories"], outline, a.roots.xy,
+                                                  a.contact, tmp / "trajectories.png",
+                                                  f"Trajectories, quarter WG turn: {name}"),
+            "contact": rep.plot_contact(sw.theta, r.in_contact, tmp / "contact.png",
+                                        f"Teeth in contact: {name}", s.contact_tol * 1e3),
+        }
+        report["figures"] = {k: p.name for k, p in figs.items()}
+        ctx.timings["report"] = time.perf_counter() - t
+        report["timings_s"] = dict(ctx.timings)
+        rep.write_html(tmp / "report.html", report, figs)
+        outputs.write_json(tmp / "report.json", report)
+    report["paths"] = {"dir": str(target), "html": str(target / "report.html"),
+                       "json": str(target / "report.json"),
+                       **{k: str(target / v) for k, v in report["figures"].items()}}
+    ctx.say(f"  wrote {target / 'report.html'}, report.json and {len(figs)} plots")
+    return target
+
+
+# ---------------------------------------------------------------------------------------------
+# entry points
+
+
+def prepare(design: Design, settings: CheckSettings, analysis=None,
+            progress: Callable[[str], None] | None = print) -> CheckContext:
+    """The context of a check: the analysis for the CS principle and the exact 2D engine."""
+    from gearcad.checks.clearance import ClearanceEngine
+    from gearcad.core.analysis import analyze
+    from gearcad.core.kinematics import make_kinematics
+
+    say = progress or (lambda *_: None)
+    t0 = time.perf_counter()
+    if analysis is None or analysis.principle != settings.cs_principle:
+        say(f"  check: conjugate analysis for the CS ({settings.cs_principle}) ...")
+        analysis = analyze(design, settings.cs_principle, "envelope", settings.samples)
+    kin = make_kinematics(design, "exact")
+    engine = ClearanceEngine(analysis.profile, analysis.cs, kin)
+    ctx = CheckContext(design=design, analysis=analysis, settings=settings, engine=engine,
+                       kinematics=kin, say=say)
+    ctx.timings["setup"] = time.perf_counter() - t0
+    return ctx
+
+
+def run_stages(ctx: CheckContext) -> CheckContext:
+    for name, stage in STAGES:
+        t = time.perf_counter()
+        ctx.results[name] = stage(ctx)
+        ctx.timings[name] = time.perf_counter() - t
+    return ctx
+
+
+def check_all(design: Design, out_dir, angles: int | None = None, cs_principle: str = "exact",
+              progress=print, analysis=None, run_3d: bool = True, *,
+              tessellation: float | None = None, angles_3d: int | None = None,
+              contact_tol: float | None = None, backlash_teeth: int | None = None,
+              coning=None, cup_length: float | None = None, samples: int = 1001) -> dict:
+    """All meshing checks of ``design`` into ``out_dir/check/``; returns the report dict
+    (``report["paths"]`` lists the files written). ``coning``: None (template or the linear
+    cup model), False (skip) or three w0 factors (front, middle, rear)."""
+    t0 = time.perf_counter()
+    settings = resolve_settings(design, cs_principle, run_3d, samples, coning, angles=angles,
+                                angles_3d=angles_3d, tessellation=tessellation,
+                                contact_tol=contact_tol, backlash_teeth=backlash_teeth,
+                                cup_length=cup_length)
+    ctx = run_stages(prepare(design, settings, analysis, progress))
+    report = report_dict(ctx)
+    ctx.timings["total"] = time.perf_counter() - t0
+    write_report(ctx, report, out_dir)
+    report["timings_s"]["total"] = time.perf_counter() - t0
+    return report
+
+
+def _num(v) -> float | None:
+    v = float(v)
+    return v if math.isfinite(v) else None

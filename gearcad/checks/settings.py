@@ -1,0 +1,68 @@
+"""Resolved meshing-check settings: a CLI value, else the template's ``[check]`` value, else the
+default (the keys are declared in :mod:`gearcad.core.schema`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from gearcad.core.design import Design
+from gearcad.core.errors import DesignError
+from gearcad.core.schema import CHECK_DEFAULTS
+
+PRINCIPLES = ("exact", "approximate")
+
+
+@dataclass(frozen=True)
+class CheckSettings:
+    """Everything the check stages read. Lengths mm; ``coning_factors`` are w0 factors at the
+    front, middle and rear sections, or None for the linear cup model."""
+
+    angles: int
+    angles_3d: int
+    tessellation: float
+    contact_tol: float
+    backlash_teeth: int
+    coning: bool
+    coning_factors: tuple[float, float, float] | None
+    cup_length: float | None
+    cs_principle: str = "exact"
+    run_3d: bool = True
+    samples: int = 1001
+
+
+def resolve_settings(design: Design, cs_principle: str = "exact", run_3d: bool = True,
+                     samples: int = 1001, coning=None, **given) -> CheckSettings:
+    """``given``: the CLI or API values (None: not given). ``coning``: None (template or the
+    linear cup model), False (skip) or three w0 factors (front, middle, rear)."""
+    tpl = (design.parts or {}).get("check", {}) or {}
+    opt = {}
+    for k, v in CHECK_DEFAULTS.items():
+        g = given.get(k)
+        opt[k] = g if g is not None else (tpl.get(k) if tpl.get(k) is not None else v)
+    f = tuple(coning) if isinstance(coning, (tuple, list)) else None
+    if f is None and any(tpl.get(f"coning_{s}") is not None for s in ("front", "middle", "rear")):
+        f = tuple(tpl.get(f"coning_{s}") or 1.0 for s in ("front", "middle", "rear"))
+    if coning is False:
+        opt["coning"] = False
+    if opt["angles"] < 3:
+        raise DesignError(f"check.angles = {opt['angles']}: must be >= 3")
+    if opt["angles_3d"] < 1:
+        raise DesignError(f"check.angles_3d = {opt['angles_3d']}: must be >= 1")
+    if not opt["tessellation"] > 0 or opt["tessellation"] > 0.01:
+        raise DesignError(f"check.tessellation = {opt['tessellation']}: must lie in (0, 0.01] mm")
+    if not opt["contact_tol"] > 0:
+        raise DesignError(f"check.contact_tol = {opt['contact_tol']}: must be > 0")
+    if not 1 <= opt["backlash_teeth"] <= design.z1 // 2:
+        raise DesignError(f"check.backlash_teeth = {opt['backlash_teeth']}: must lie in "
+                          f"[1, {design.z1 // 2}]")
+    if f is not None and (len(f) != 3 or min(f) <= 0 or max(f) > 2):
+        raise DesignError(f"check.coning = {f}: three w0 factors in (0, 2]")
+    if opt["cup_length"] is not None and opt["cup_length"] <= 0:
+        raise DesignError(f"check.cup_length = {opt['cup_length']}: must be > 0")
+    if cs_principle not in PRINCIPLES:
+        raise DesignError(f"cs_principle = {cs_principle!r}: must be 'exact' or 'approximate'")
+    return CheckSettings(angles=opt["angles"], angles_3d=opt["angles_3d"],
+                         tessellation=opt["tessellation"], contact_tol=opt["contact_tol"],
+                         backlash_teeth=opt["backlash_teeth"], coning=bool(opt["coning"]),
+                         coning_factors=f, cup_length=opt["cup_length"],
+                         cs_principle=cs_principle, run_3d=run_3d, samples=samples)

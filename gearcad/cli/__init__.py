@@ -1,0 +1,111 @@
+"""The command line: ``gearcad COMMAND ...`` (``gearcad --help`` lists the commands).
+
+Each command lives in a module of its own in this package, with ``add_arguments(parser)`` and
+``run(args) -> int``, and is a thin layer over :mod:`gearcad.api`; heavy layers (build123d,
+trimesh, matplotlib) are imported only by the command that needs them.
+
+Exit status: 0 success, 2 bad input or a failed solve or build (one line on stderr naming the
+key, flag or file), 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from gearcad.core.errors import BuildError, DesignError, GearcadError, SolveError
+
+# failure tags, written to $GEARCAD_STATUS_FILE if set (the family runner reads them)
+TAGS = ((DesignError, "INVALID_INPUT"), (SolveError, "SOLVE_FAILED"), (BuildError, "NOT_SOLID"))
+
+COMMANDS = {
+    "analyze": ("gearcad.cli.analyze", "conjugate analysis of one design: summary, JSON, plot"),
+    "build": ("gearcad.cli.build", "solids of one design: STEP, STL, DXF and design.json"),
+    "check": ("gearcad.cli.check", "meshing checks: clearance map, backlash, coning, 3D, report"),
+    "run": ("gearcad.cli.run", "the main job: analysis, solids and checks into <out>/<name>/"),
+    "family": ("gearcad.cli.family", "a whole gear family from a family template, in parallel"),
+    "sensitivity": ("gearcad.cli.sensitivity", "how the CS flank moves with the tooth tolerances"),
+    "render": ("gearcad.cli.render", "a shaded PNG of STL meshes (documentation, quick looks)"),
+}
+
+#: optional layers: a command that needs one that is missing says which, in one line
+OPTIONAL = {"build123d", "OCP", "ezdxf", "trimesh", "fcl", "manifold3d", "shapely", "rtree",
+            "matplotlib", "cadquery", "dask", "distributed"}
+
+EPILOG = ("Units: mm and rad inside; degrees only where a key or flag says so (_deg, --elev, "
+          "--azim). Exit status: 0 done, 2 bad input or failed solve/build (one line on "
+          "stderr), 130 interrupted. Templates: see templates/ and docs/guide.md.")
+
+
+def version() -> str:
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as _v
+
+    try:
+        return _v("gearcad")
+    except PackageNotFoundError:  # pragma: no cover - running from a source tree
+        return "unknown"
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="gearcad", epilog=EPILOG,
+        description="gearcad: harmonic drive gears with double-circular-arc teeth: exact "
+                    "conjugate CS tooth, solids, meshing checks.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--version", action="version", version=f"gearcad {version()}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                           title="commands")
+    for name, (module, helptext) in COMMANDS.items():
+        sp = sub.add_parser(name, help=helptext, description=helptext, epilog=EPILOG,
+                            formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as exc:  # an optional layer is not installed
+            sp.set_defaults(_missing_dep=str(exc.name))
+            sp.add_argument("rest", nargs=argparse.REMAINDER)
+            continue
+        mod.add_arguments(sp)
+        sp.set_defaults(_run=mod.run)
+    return p
+
+
+def _write_status(exc: GearcadError) -> None:
+    import json
+    import os
+
+    path = os.environ.get("GEARCAD_STATUS_FILE")
+    if path:
+        tag = next((t for cls, t in TAGS if isinstance(exc, cls)), "FAILED")
+        with open(path, "w", encoding="utf-8") as fh:
+            json.dump({"status": tag, "message": str(exc)}, fh)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "_missing_dep", None):
+        print(f"gearcad {args.command}: needs the package {args._missing_dep!r}; "
+              f"install with: pip install 'gearcad[all]'", file=sys.stderr)
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except GearcadError as exc:
+        print(f"gearcad: error: {exc}", file=sys.stderr)
+        _write_status(exc)
+        return 2
+    except ModuleNotFoundError as exc:
+        if (exc.name or "").split(".")[0] not in OPTIONAL:
+            raise
+        print(f"gearcad {args.command}: needs the package {exc.name!r}; install with: "
+              f"pip install 'gearcad[all]'", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("gearcad: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # output piped into a reader that stopped (head, less)
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0

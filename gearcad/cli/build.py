@@ -1,0 +1,50 @@
+"""``gearcad build TEMPLATE``: the solids of one design and their exports into ``<out>/<name>/``."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from gearcad.core.analysis import analyze
+from gearcad.core.design import load_design
+from gearcad.core.errors import DesignError
+from gearcad.solids.build import _formats, build_all
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("template", metavar="TEMPLATE", help="design template (TOML)")
+    p.add_argument("--out", default="out", metavar="DIR",
+                   help="output root; files go to DIR/<name>/ (default: out)")
+    p.add_argument("--formats", default="step,stl,dxf",
+                   help="comma-separated subset of step,stl,dxf (design.json is always written)")
+    p.add_argument("--stl-tolerance", type=float, default=None, metavar="MM",
+                   help="STL chord error on the tooth flanks, mm (default 1e-5; the rest of "
+                        "each part uses max(1e-3, this))")
+    p.add_argument("--principle", choices=("exact", "approximate"), default="exact",
+                   help="conjugation principle of the CS flank (default: exact)")
+    p.add_argument("--derive-offsets", action="store_true",
+                   help="derive lf and Xf so that the FS profile is exactly G1")
+    p.add_argument("--exact-spline", action="store_true",
+                   help="CS flanks as splines through the exact conjugate points")
+    p.add_argument("--samples", type=int, default=1001, help="flank samples of the analysis")
+
+
+
+
+def run(args) -> int:
+    t = time.perf_counter()
+    formats = _formats(args.formats)
+    if args.stl_tolerance is not None and not args.stl_tolerance > 0:
+        raise DesignError(f"--stl-tolerance {args.stl_tolerance}: must be > 0")
+    design = load_design(args.template, derive_offsets=True if args.derive_offsets else None)
+    if args.exact_spline:
+        parts = {k: dict(v) for k, v in design.parts.items()}
+        parts.setdefault("circular_spline", {})["exact_spline"] = True
+        design = replace(design, parts=parts)
+    analysis = analyze(design, principle=args.principle, samples=args.samples)
+    print(f"analysis ({args.principle}): {time.perf_counter() - t:.2f} s; CS arc gap "
+          f"{analysis.cs.gap * 1e3:.3f} um ({analysis.cs.gap_kind})")
+    build_all(design, analysis, Path(args.out) / design.name, formats, args.stl_tolerance)
+    return 0

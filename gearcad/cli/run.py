@@ -1,0 +1,59 @@
+"""``gearcad run TEMPLATE``: the main job. The conjugate analysis, the solids and the meshing
+checks of one design, into ``out/<name>/``:
+
+    analysis.json, conjugate.png               (gearcad analyze)
+    *.step, *.stl, profiles.dxf, design.json   (gearcad build)
+    check/report.html, report.json, *.png      (gearcad check)
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from gearcad.api import STEPS
+from gearcad.api import run as run_job
+from gearcad.core import outputs
+from gearcad.core.design import load_design
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("template", help="TOML design template")
+    p.add_argument("--out", default="out", metavar="DIR", help="output root; writes DIR/<name>/")
+    add_pipeline_arguments(p)
+    p.add_argument("--derive-offsets", action="store_true",
+                   help="derive lf and Xf so that the profile is exactly G1")
+
+
+def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--principle", choices=("exact", "approximate"), default="exact",
+                   help="principle of the CS design (the checks always move the FS exactly)")
+    p.add_argument("--samples", type=int, default=1001, metavar="N",
+                   help="profile samples along the arc length s")
+    p.add_argument("--formats", default="step,stl,dxf",
+                   help="solid export formats, comma-separated subset of step,stl,dxf")
+    p.add_argument("--angles", type=int, default=181, metavar="N",
+                   help="WG angles per lobe in the 2D sweep")
+    p.add_argument("--no-3d", action="store_true", help="skip the 3D trimesh/FCL check")
+    p.add_argument("--skip-build", action="store_true", help="no solids")
+    p.add_argument("--skip-check", action="store_true", help="no meshing checks")
+
+
+def steps_from_args(args) -> tuple[str, ...]:
+    return tuple(s for s in STEPS if not (s == "build" and args.skip_build)
+                 and not (s == "check" and args.skip_check))
+
+
+def run(args) -> int:
+    t0 = time.perf_counter()
+    design = load_design(args.template, derive_offsets=True if args.derive_offsets else None)
+    out_dir = Path(args.out) / design.name
+    formats = tuple(f.strip() for f in args.formats.split(",") if f.strip())
+    result = run_job(design, out_dir, args.principle, args.samples, formats, args.angles,
+                      not args.no_3d, steps_from_args(args),
+                      progress=lambda m: print(m, flush=True))
+    result["seconds"] = round(time.perf_counter() - t0, 2)
+    outputs.write_json(out_dir / "result.json", result)
+    print(f"done in {time.perf_counter() - t0:.1f} s: {out_dir}")
+    return 0

@@ -1,0 +1,37 @@
+"""``gearcad sensitivity TEMPLATE``: central differences and Monte Carlo over the tooth
+tolerances ([tolerances] template keys), as a table, JSON and a tornado plot."""
+
+from __future__ import annotations
+
+import argparse
+
+from gearcad.core import outputs
+from gearcad.core.design import load_design
+from gearcad.engineering.sensitivity import sensitivity
+from gearcad.engineering.sensitivity_report import plot, table
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("template", help="TOML design template")
+    p.add_argument("--principle", choices=("exact", "approximate"), default="exact",
+                   help="principle of the conjugate analyses")
+    p.add_argument("--samples", type=int, default=401, metavar="N",
+                   help="profile samples of each analysis")
+    p.add_argument("--monte-carlo", type=int, default=0, metavar="N",
+                   help="also draw N designs uniformly within the tolerances")
+    p.add_argument("--seed", type=int, default=1, help="seed of the Monte Carlo draws")
+    p.add_argument("--json", metavar="PATH", help="write the study as JSON")
+    p.add_argument("--plot", metavar="PATH", help="tornado plot of the flank shifts (PNG)")
+
+
+def run(args) -> int:
+    design = load_design(args.template)
+    s = sensitivity(design, args.principle, args.samples, monte_carlo=args.monte_carlo,
+                    seed=args.seed, progress=lambda m: print(m, flush=True))
+    print(table(s))
+    if args.json:
+        outputs.write_json(args.json, s.as_dict())
+        print(f"wrote {args.json}")
+    if args.plot:
+        plot(s, args.plot)
+        print(f"wrote {args.plot}")
+    return 0

@@ -1,0 +1,251 @@
+"""The template schema: every section of a design template and every key in it, in one place.
+
+A template is a TOML file, one design per file. Lengths are mm; angles are given in degrees in
+the template (keys ending in ``_deg``) and converted to radians when the design is made: inside
+gearcad everything is radians. Each :class:`Key` carries its type, whether it is required, its
+default and a domain check. Defaults of ``None`` are derived by the module that uses the key
+(the part dimensions by :mod:`gearcad.solids.dims`, the check settings by
+:mod:`gearcad.checks.settings`, the contact inputs by :mod:`gearcad.engineering.contact`);
+``d1 = m z1`` is the FS pitch diameter, ``d2 = m z2`` the CS pitch diameter.
+
+This module imports nothing from gearcad: every layer reads its keys here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+@dataclass(frozen=True)
+class Key:
+    """One template key: its type, whether it is required, its default and a domain check.
+
+    ``check`` returns None when the value is fine, or a short text naming the limit broken.
+    """
+
+    kind: type
+    required: bool = True
+    default: Any = None
+    check: Callable[[Any], str | None] | None = None
+    doc: str = ""
+
+
+def positive(v):
+    return None if v > 0 else "must be > 0"
+
+
+def non_negative(v):
+    return None if v >= 0 else "must be >= 0"
+
+
+def at_least(lo):
+    return lambda v: None if v >= lo else f"must be >= {lo}"
+
+
+def in_open(lo, hi):
+    return lambda v: None if lo < v < hi else f"must lie in ({lo}, {hi})"
+
+
+def one_of(*choices):
+    return lambda v: None if v in choices else "must be one of " + ", ".join(map(repr, choices))
+
+
+DESIGN_SECTIONS: dict[str, dict[str, Key]] = {
+    "": {"name": Key(str, doc="design name; output folder out/<name>/")},
+    "gear": {
+        "module": Key(float, check=positive, doc="module m, mm"),
+        "z_flexspline": Key(int, check=at_least(20), doc="FS tooth count z1"),
+        "z_circular_spline": Key(int, check=at_least(21), doc="CS tooth count z2 > z1"),
+    },
+    "wave_generator": {
+        "model": Key(str, check=one_of("cosine", "ellipse"), doc="deformation model"),
+        "lobes": Key(int, required=False, default=2, check=at_least(2), doc="WG lobes n"),
+        "kappa": Key(float, required=False, default=1.0, check=positive,
+                     doc="radial deformation coefficient"),
+        "w0": Key(float, required=False, default=None, check=positive,
+                  doc="maximum radial deformation, mm (default kappa*m*(z2-z1)/2)"),
+        "preserve_neutral_length": Key(bool, required=False, default=False,
+                                       doc="adjust the base radius so the deformed neutral "
+                                           "curve keeps the length 2 pi r_m"),
+    },
+    "tooth": {
+        "ha": Key(float, check=positive, doc="addendum, mm"),
+        "h": Key(float, check=positive, doc="whole depth, mm"),
+        "ds": Key(float, check=positive, doc="neutral line to root line, mm"),
+        "rho_a": Key(float, check=positive, doc="convex arc radius, mm"),
+        "rho_f": Key(float, check=positive, doc="concave arc radius, mm"),
+        "la": Key(float, doc="convex centre offset along x1, mm"),
+        "Xa": Key(float, doc="convex centre offset below the pitch line, mm"),
+        "lf": Key(float, doc="concave centre offset beyond half a pitch, mm"),
+        "Xf": Key(float, doc="concave centre offset above the pitch line, mm"),
+        "delta_L_deg": Key(float, check=in_open(0.0, 90.0), doc="tangent inclination, degrees"),
+        "hl": Key(float, check=non_negative, doc="length of the common tangent BC, mm"),
+        "g1_tolerance": Key(float, required=False, default=2.5e-4, check=positive,
+                            doc="largest allowed miss of the common tangent, mm"),
+        "derive_offsets": Key(bool, required=False, default=False,
+                              doc="derive lf and Xf so that the profile is exactly G1"),
+    },
+    "circular_spline": {
+        "root_clearance": Key(float, required=False, default=None, check=positive,
+                              doc="radial clearance of the CS root circle beyond the FS tip "
+                                  "path, mm (default 0.15 m)"),
+        "tip_radius": Key(float, required=False, default=None, check=positive,
+                          doc="CS tip circle radius, mm (default: lowest contact point of the "
+                              "CS convex flank)"),
+        "max_arc_gap": Key(float, required=False, default=1e-2, check=positive,
+                           doc="largest miss between the fitted concave and convex arcs that "
+                               "is bridged by their common tangent, mm"),
+    },
+}
+
+
+
+# part dimensions (the solid layer)
+_P = dict(required=False, default=None, check=positive)
+
+PART_SECTIONS: dict[str, dict[str, Key]] = {
+    "flexspline": {
+        "type": Key(str, required=False, default="cup", check=one_of("cup", "hat"),
+                    doc="'cup' (diaphragm and hub inside the wall) or 'hat' (diaphragm turned "
+                        "outward into a flange)"),
+        "face_width": Key(float, **_P,
+                          doc="face width b of the toothed rim, mm (default 0.1 * pitch diameter)"),
+        "wall_thickness": Key(float, **_P,
+                              doc="thin cylindrical wall, mm (default 0.6 * rim thickness; must be "
+                                  "below the rim thickness, root radius - bore radius)"),
+        "length": Key(float, **_P,
+                      doc="axial length from the open end to the outer face of the diaphragm, mm "
+                          "(default 0.6 d1)"),
+        "fillet_radius": Key(float, **_P,
+                             doc="fillet from the wall into the diaphragm (the fatigue-critical "
+                                 "inner fillet), mm (default 0.06 d1)"),
+        "diaphragm_thickness": Key(float, **_P, doc="mm (default: wall_thickness)"),
+        "hub_diameter": Key(float, **_P,
+                            doc="cup: outer diameter of the hub (boss), default 0.4 d1; "
+                                "hat: outer diameter of the flange, default 1.4 d1"),
+        "hub_bore_diameter": Key(float, **_P,
+                                 doc="cup: bore of the hub, default 0.16 d1; hat: inner "
+                                     "diameter of the flange, default 1.2 d1"),
+        "hub_thickness": Key(float, **_P, doc="axial thickness of hub/flange, mm "
+                                              "(default 0.08 d1)"),
+        "bolt_count": Key(int, required=False, default=8, check=at_least(0),
+                          doc="bolt holes in the hub/flange (0: none)"),
+        "bolt_circle_diameter": Key(float, **_P,
+                                    doc="mm (default: middle of the hub ring)"),
+        "bolt_hole_diameter": Key(float, **_P,
+                                  doc="mm (default 0.35 * radial width of the hub ring)"),
+    },
+    "circular_spline": {
+        "face_width": Key(float, **_P, doc="axial width of the ring, mm (default: FS face width)"),
+        "outer_diameter": Key(float, **_P, doc="mm (default 1.3 d2)"),
+        "bolt_count": Key(int, required=False, default=12, check=at_least(0),
+                          doc="axial bolt holes through the ring (0: none)"),
+        "bolt_circle_diameter": Key(float, **_P,
+                                    doc="mm (default: middle between root circle and outer "
+                                        "diameter)"),
+        "bolt_hole_diameter": Key(float, **_P,
+                                  doc="mm (default 0.35 * (outer radius - root radius))"),
+        "exact_spline": Key(bool, required=False, default=False,
+                            doc="true: CS flanks as splines through the exact conjugate points "
+                                "instead of the fitted arcs (for comparison)"),
+    },
+    "wave_generator": {
+        "width": Key(float, **_P, doc="axial width of cam and bearing, mm (default: FS face "
+                                      "width)"),
+        "bearing_section": Key(float, **_P,
+                               doc="radial section of the flexible bearing, mm (default 0.06 d1)"),
+        "bore_diameter": Key(float, **_P, doc="cam bore, mm (default 0.3 d1)"),
+        "bearing_ring": Key(bool, required=False, default=True,
+                            doc="model the flexible bearing as a simple ring around the cam"),
+    },
+}
+
+
+# meshing-check settings (the CLI flags override them)
+CHECK_DEFAULTS = {"angles": 181, "angles_3d": 37, "tessellation": 2e-5, "contact_tol": 1e-3,
+                  "backlash_teeth": 10, "coning": True, "cup_length": None}
+
+CHECK_SECTION: dict[str, Key] = {
+    "angles": Key(int, required=False, default=None, check=at_least(3),
+                  doc="WG angles over one lobe period in the 2D sweep (default 181)"),
+    "angles_3d": Key(int, required=False, default=None, check=at_least(1),
+                     doc="WG angles of the 3D mesh check (default 37)"),
+    "tessellation": Key(float, required=False, default=None, check=positive,
+                        doc="chord sagitta of the 3D meshes, mm (default 2e-5)"),
+    "contact_tol": Key(float, required=False, default=None, check=positive,
+                       doc="a tooth counts as in contact at clearance <= this, mm "
+                           "(default 1e-3)"),
+    "backlash_teeth": Key(int, required=False, default=None, check=at_least(1),
+                          doc="teeth from the major axis in the backlash table (10)"),
+    "coning": Key(bool, required=False, default=None,
+                  doc="run the linear coning sections (default true)"),
+    "coning_front": Key(float, required=False, default=None, check=positive,
+                        doc="w0 factor at the front (open end) section"),
+    "coning_middle": Key(float, required=False, default=None, check=positive,
+                         doc="w0 factor at the middle section"),
+    "coning_rear": Key(float, required=False, default=None, check=positive,
+                       doc="w0 factor at the rear (diaphragm side) section"),
+    "cup_length": Key(float, required=False, default=None, check=positive,
+                      doc="diaphragm to the open end of the cup, mm (coning model)"),
+}
+
+
+# contact quantities (Hertz line contact, EHL film)
+CONTACT_SECTION: dict[str, Key] = {
+    "tooth_load_N": Key(float, required=False, default=20.0, check=positive,
+                        doc="normal load on one tooth pair, N"),
+    "face_width": Key(float, required=False, default=None, check=positive,
+                      doc="loaded face width, mm (default the FS face width, else 0.2 r_p1)"),
+    "E_flexspline_MPa": Key(float, required=False, default=206000.0, check=positive,
+                            doc="Young's modulus of the FS, MPa"),
+    "nu_flexspline": Key(float, required=False, default=0.3, check=lambda v: None if 0 <= v < 0.5
+                         else "must lie in [0, 0.5)", doc="Poisson's ratio of the FS"),
+    "E_circular_spline_MPa": Key(float, required=False, default=206000.0, check=positive,
+                                 doc="Young's modulus of the CS, MPa"),
+    "nu_circular_spline": Key(float, required=False, default=0.3,
+                              check=lambda v: None if 0 <= v < 0.5 else "must lie in [0, 0.5)",
+                              doc="Poisson's ratio of the CS"),
+    "viscosity_Pa_s": Key(float, required=False, default=0.1, check=positive,
+                          doc="lubricant dynamic viscosity at the inlet, Pa s"),
+    "pressure_viscosity_per_GPa": Key(float, required=False, default=20.0, check=positive,
+                                      doc="pressure-viscosity coefficient alpha, 1/GPa"),
+    "wg_speed_rpm": Key(float, required=False, default=2000.0, check=positive,
+                        doc="wave-generator speed relative to the CS, rpm"),
+    "Ra_flexspline_um": Key(float, required=False, default=0.2, check=positive,
+                            doc="FS flank roughness Ra, um"),
+    "Ra_circular_spline_um": Key(float, required=False, default=0.4, check=positive,
+                                 doc="CS flank roughness Ra, um"),
+}
+
+
+
+# tolerances for the sensitivity study
+DEFAULT_TOLERANCES = {  # mm, rad. lf and Xf follow from the others (the tooth stays G1)
+    "ha": 2e-3, "h": 2e-3, "ds": 2e-3, "rho_a": 2e-3, "rho_f": 2e-3, "la": 2e-3, "Xa": 2e-3,
+    "hl": 2e-3, "delta_L": math.radians(0.02), "w0": 2e-3,
+}
+
+
+TOLERANCE_SECTION: dict[str, Key] = {  # template [tolerances]: +- tolerance per parameter (mm; delta_L_deg in degrees)
+    **{k: Key(float, required=False, default=v, check=positive, doc=f"tolerance of {k}, mm")
+       for k, v in DEFAULT_TOLERANCES.items() if k != "delta_L"},
+    "delta_L_deg": Key(float, required=False, default=0.02, check=positive,
+                       doc="tolerance of delta_L, degrees"),
+}
+
+
+
+
+def _merge(*tables: dict[str, dict[str, Key]]) -> dict[str, dict[str, Key]]:
+    out: dict[str, dict[str, Key]] = {}
+    for table in tables:
+        for sec, keys in table.items():
+            out.setdefault(sec, {}).update(keys)
+    return out
+
+
+#: every section of a design template ("" is the top level) and its keys
+SECTIONS: dict[str, dict[str, Key]] = _merge(
+    DESIGN_SECTIONS, PART_SECTIONS,
+    {"check": CHECK_SECTION, "contact": CONTACT_SECTION, "tolerances": TOLERANCE_SECTION})

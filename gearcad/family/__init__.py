@@ -1,0 +1,1 @@
+"""Gear families: member templates expanded from a family file and run in parallel."""

@@ -1,0 +1,1 @@
+"""Pictures: plots of the analysis and shaded renders of meshes (matplotlib, trimesh)."""

@@ -1,0 +1,148 @@
+"""The package's layers: imports run one way, down, with no circle, and the core stays pure.
+
+Layers, top to bottom: cli -> family -> api -> checks -> solids, engineering -> pictures -> core.
+Every import of a gearcad module is counted, also those inside functions (lazy imports).
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+PKG = Path(__file__).resolve().parents[1] / "gearcad"
+
+RANK = {"core": 0, "pictures": 1, "engineering": 2, "solids": 2, "checks": 3, "api": 4,
+        "family": 5, "cli": 6, "__init__": 7, "__main__": 7}
+HEAVY = ("build123d", "OCP", "trimesh", "fcl", "matplotlib", "cadquery", "ezdxf", "shapely",
+         "manifold3d", "dask", "distributed")
+
+
+def module_name(path: Path) -> str:
+    rel = path.relative_to(PKG.parent).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def modules() -> dict[str, Path]:
+    return {module_name(p): p for p in sorted(PKG.rglob("*.py"))}
+
+
+def imports_of(path: Path) -> set[str]:
+    """Absolute names of every module imported anywhere in the file."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    name = module_name(path)
+    pkg = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = pkg.split(".")[: len(pkg.split(".")) - node.level + 1]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            out.add(mod)
+            for a in node.names:       # from gearcad.core import outputs
+                out.add(f"{mod}.{a.name}")
+    return out
+
+
+def internal_graph() -> dict[str, set[str]]:
+    mods = modules()
+    graph = {}
+    for name, path in mods.items():
+        graph[name] = {m for m in imports_of(path) if m in mods and m != name}
+    return graph
+
+
+def layer(mod: str) -> str:
+    parts = mod.split(".")
+    return parts[1] if len(parts) > 1 else "__init__"
+
+
+def test_every_module_has_a_layer():
+    assert {layer(m) for m in modules()} <= set(RANK)
+
+
+def test_no_import_cycle():
+    graph = internal_graph()
+    # the package's own __init__ re-exports the API; it is the root, so leave it out of the walk
+    graph = {k: {v for v in vs if v != "gearcad"} for k, vs in graph.items() if k != "gearcad"}
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(node):
+        state[node] = 1
+        stack.append(node)
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == 1:
+                cycle = stack[stack.index(nxt):] + [nxt]
+                pytest.fail("import cycle: " + " -> ".join(cycle))
+            if nxt not in state:
+                visit(nxt)
+        stack.pop()
+        state[node] = 2
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node)
+
+
+def test_imports_run_down_the_layers():
+    bad = []
+    for mod, deps in internal_graph().items():
+        for dep in deps:
+            if dep == "gearcad":
+                continue
+            if RANK[layer(dep)] > RANK[layer(mod)]:
+                bad.append(f"{mod} ({layer(mod)}) imports {dep} ({layer(dep)})")
+    assert not bad, "\n".join(bad)
+
+
+def test_core_imports_only_numpy_scipy_and_the_standard_library():
+    allowed = {"numpy", "scipy", "gearcad"} | set(sys.stdlib_module_names)
+    bad = []
+    for mod, path in modules().items():
+        if layer(mod) != "core":
+            continue
+        for imp in imports_of(path):
+            top = imp.split(".")[0]
+            if top == "__future__":
+                continue
+            if top not in allowed or (top == "gearcad" and not imp.startswith("gearcad.core")):
+                bad.append(f"{mod} imports {imp}")
+    assert not bad, "\n".join(bad)
+
+
+def test_cli_holds_one_module_per_command():
+    from gearcad.cli import COMMANDS
+
+    cli_modules = {p.stem for p in (PKG / "cli").glob("*.py")} - {"__init__", "__main__"}
+    assert cli_modules == {m.rsplit(".", 1)[1] for m, _ in COMMANDS.values()}
+
+
+def _loaded_after(code: str) -> list[str]:
+    probe = code + "\nimport json, sys\nprint(json.dumps(sorted(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         check=True).stdout
+    return [m for m in json.loads(out.splitlines()[-1]) if m.split(".")[0] in HEAVY]
+
+
+@pytest.mark.parametrize("mod", sorted(m for m in modules() if layer(m) == "core"))
+def test_core_module_loads_no_heavy_library(mod):
+    assert _loaded_after(f"import {mod}") == []
+
+
+def test_api_analysis_and_check_load_no_heavy_library(reference_path):
+    code = (f"import gearcad\nd = gearcad.Design.from_toml({str(reference_path)!r})\n"
+            "a = gearcad.analyze(d, samples=201)\n"
+            "r = gearcad.check(a, angles=5, coning=False)\nassert r.verdict")
+    assert _loaded_after(code) == []
