@@ -89,31 +89,48 @@ def cs_local_outline(cs, tol: float, spaces: int = 1) -> np.ndarray:
 class MeshModels:
     fs_right: object
     fs_left: object
-    cs: object
-    cs_local: object
+    cs_local: object             # the ring piece around spaces -1 .. 1, in the frame of space 0
     tol: float
     face_width: float
     n_faces: dict
+    cs_local_outline: np.ndarray
+    cs_ring_args: tuple
+    _ring: object = None
+
+    @property
+    def cs(self):
+        """The prism of the whole toothed ring (63,792 faces on the reference at the default
+        chord), built on first use: only the reference method reads it."""
+        if self._ring is None:
+            self._ring = _extrude(*self.cs_ring_args)
+            self.n_faces["cs_ring"] = len(self._ring.faces)
+        return self._ring
 
 
 def build_meshes(engine: ClearanceEngine, tol: float = DEFAULT_TOL,
-                 face_width: float = 1.0) -> MeshModels:
-    """FS half-tooth prisms (S1) and the CS ring prism (S2), extruded over ``face_width``.
+                 face_width: float = 1.0, ring: bool = False) -> MeshModels:
+    """FS half-tooth prisms (S1) and the CS prisms (S2), extruded over ``face_width``: the
+    piece of the ring around spaces -1 .. 1 (what one placed tooth can reach) and, with
+    ``ring``, the whole toothed ring (otherwise built on first use).
 
     The extrusion length does not change a prismatic verdict; a short one keeps the BVH
     boxes tight."""
     right = fs_half_tooth_outline(engine.profile, tol)
     left = right[::-1] * [-1.0, 1.0]
-    ring = cs_ring_outline(engine.cs, tol)
     R_out = engine.cs.root_radius + 1.0
     a = np.linspace(0, 2 * math.pi, 721)[:-1]
     outer = np.column_stack([R_out * np.sin(a), R_out * np.cos(a)])
     fr = _extrude(right, face_width)
     fl = _extrude(left, face_width)
-    cs = _extrude(outer, face_width, holes=[ring])
-    local = _extrude(cs_local_outline(engine.cs, tol)[::-1], face_width)
-    return MeshModels(fr, fl, cs, local, tol, face_width,
-                      {"fs_half_tooth": len(fr.faces), "cs_ring": len(cs.faces)})
+    local_xy = cs_local_outline(engine.cs, tol)[::-1]
+    local = _extrude(local_xy, face_width)
+    ring_args = (outer, face_width, [cs_ring_outline(engine.cs, tol)])
+    models = MeshModels(fr, fl, local, tol, face_width,
+                        {"fs_half_tooth": len(fr.faces), "cs_piece": len(local.faces)},
+                        local_xy, ring_args)
+    if ring:
+        models.cs  # noqa: B018  (builds the ring now)
+    return models
 
 
 def _transform(psi: float, ox: float, oy: float, space_angle: float) -> np.ndarray:
@@ -129,26 +146,10 @@ def _transform(psi: float, ox: float, oy: float, space_angle: float) -> np.ndarr
     return T
 
 
-def check_3d(engine: ClearanceEngine, angles: int = 181, zone: float | None = None,
-             tol: float = DEFAULT_TOL, teeth=None, theta=None, progress=None,
-             models: MeshModels | None = None) -> dict:
-    """3D verdicts for the FS teeth in the engagement zone of the major axis at ``-theta``.
-
-    ``zone``: largest ``|phi|`` (rad) checked (default: where the FS tip circle reaches the CS
-    tip circle). Only the lobe of the first major axis is checked (the other lobes are its
-    copies by the WG symmetry). Returns per pair the 3D and 2D clearance of both flanks (mm)
-    and the disagreements."""
-    import trimesh  # noqa: F401  (fails early with a clear ImportError)
-    from trimesh.collision import CollisionManager
-
-    t0 = time.perf_counter()
+def _placements(engine: ClearanceEngine, angles, zone, teeth, theta):
+    """The (tooth, WG angle) pairs of the engagement zone of the first major axis: their
+    indices, reduced positions phi and CS spaces."""
     d = engine.design
-    models = models or build_meshes(engine, tol)
-    t_mesh = time.perf_counter() - t0
-    manager = CollisionManager()
-    manager.add_object("cs", models.cs)
-    if zone is None:
-        zone = engagement_zone(engine)
     theta = wg_angles(d, angles) if theta is None else np.asarray(theta, float)
     teeth = np.arange(d.z1) if teeth is None else np.asarray(teeth)
     phi = tooth_phi(d, teeth, theta)
@@ -157,38 +158,45 @@ def check_3d(engine: ClearanceEngine, angles: int = 181, zone: float | None = No
     red = phi - lobe * period
     sel = (np.abs(red) <= zone) & (lobe % d.lobes == 0)
     ti, ai = np.nonzero(sel)
-    red_s = red[ti, ai]
     spaces = (teeth[ti] + lobe[ti, ai] * (d.z2 - d.z1) // d.lobes) % d.z2
+    return teeth, theta, ti, ai, red[ti, ai], spaces
+
+
+def check_3d(engine: ClearanceEngine, angles: int = 181, zone: float | None = None,
+             tol: float = DEFAULT_TOL, teeth=None, theta=None, progress=None,
+             models: MeshModels | None = None, method: str = "local") -> dict:
+    """3D verdicts for the FS teeth in the engagement zone of the major axis at ``-theta``.
+
+    ``zone``: largest ``|phi|`` (rad) checked (default: where the FS tip circle reaches the CS
+    tip circle). Only the lobe of the first major axis is checked (the other lobes are its
+    copies by the WG symmetry). Returns per pair the 3D and 2D clearance of both flanks (mm)
+    and the disagreements.
+
+    ``method``: "local" (default) tests each placed half-tooth against the piece of the ring
+    around its own CS space, in the frame of that space (the ring is the same in every space
+    frame, and a placed tooth reaches no further than its neighbour spaces), with the fcl
+    objects built once; "ring" is the reference: the whole ring in the global frame, through
+    trimesh's collision manager, and trimesh's signed distance for the depth. Both give the
+    same verdicts, distances and depths (tested)."""
+    import trimesh  # noqa: F401  (fails early with a clear ImportError)
+
+    if method not in ("local", "ring"):
+        raise ValueError(f"method {method!r}: 'local' or 'ring'")
+    t0 = time.perf_counter()
+    models = models or build_meshes(engine, tol, ring=method == "ring")
+    t_mesh = time.perf_counter() - t0
+    if zone is None:
+        zone = engagement_zone(engine)
+    teeth, theta, ti, ai, red_s, spaces = _placements(engine, angles, zone, teeth, theta)
     c_right, c_left = engine.clearance(red_s)
     pose = engine.poses(red_s)
     nq = len(red_s)
-    out_r = np.empty(nq)
-    out_l = np.empty(nq)
-    fcl_depth = np.zeros((nq, 2))
-    collide = np.zeros((nq, 2), bool)
-    for k in range(nq):
-        T = _transform(pose.psi[k], pose.o2[0, k], pose.o2[1, k],
-                       spaces[k] * engine.cs.tooth_space_angle)
-        for j, (mesh, out) in enumerate(((models.fs_right, out_r), (models.fs_left, out_l))):
-            # fcl's BVH distance is exact for clear meshes and 0 for meshes in collision
-            dist = manager.min_distance_single(mesh, transform=T)
-            if dist > 0:
-                out[k] = dist
-                continue
-            hit, contacts = manager.in_collision_single(mesh, transform=T, return_data=True)
-            if hit:
-                collide[k, j] = True
-                fcl_depth[k, j] = max((c.depth for c in contacts), default=0.0)
-                # depth against the same ring piece in the space frame (a small mesh)
-                Tl = _transform(pose.psi[k], pose.o2[0, k], pose.o2[1, k], 0.0)
-                out[k] = -_vertex_depth(models.cs_local, mesh, Tl)
-            else:
-                out[k] = dist
-        if progress and (k + 1) % 500 == 0:
-            progress(f"  3D check: {k + 1}/{nq} tooth placements")
+    if method == "ring":
+        c3, collide, fcl_depth = _pairs_ring(engine, models, pose, spaces, progress)
+    else:
+        c3, collide, fcl_depth = _pairs_local(models, pose, progress)
     band = 2 * tol
     c2 = np.stack([c_right, c_left], axis=1)
-    c3 = np.stack([out_r, out_l], axis=1)
     verdict_2d = c2 < 0
     verdict_3d = collide
     differ = verdict_2d != verdict_3d
@@ -204,7 +212,7 @@ def check_3d(engine: ClearanceEngine, angles: int = 181, zone: float | None = No
                              if explained[k, j] else "unexplained")})
     return {
         "tolerance": tol, "band": band, "zone_phi": zone, "pairs": int(nq),
-        "faces": models.n_faces, "mesh_time_s": t_mesh,
+        "method": method, "faces": dict(models.n_faces), "mesh_time_s": t_mesh,
         "time_s": time.perf_counter() - t0,
         "tooth": teeth[ti], "theta": theta[ai], "phi": red_s,
         "clearance_2d": c2, "clearance_3d": c3, "fcl_contact_depth": fcl_depth,
@@ -213,6 +221,117 @@ def check_3d(engine: ClearanceEngine, angles: int = 181, zone: float | None = No
         "disagreements": rows,
         "unexplained": int(sum(r["why"] == "unexplained" for r in rows)),
     }
+
+
+def _pairs_ring(engine, models, pose, spaces, progress):
+    """The reference method: every placed half-tooth against the whole ring."""
+    from trimesh.collision import CollisionManager
+
+    manager = CollisionManager()
+    manager.add_object("cs", models.cs)
+    nq = len(spaces)
+    c3 = np.empty((nq, 2))
+    fcl_depth = np.zeros((nq, 2))
+    collide = np.zeros((nq, 2), bool)
+    for k in range(nq):
+        T = _transform(pose.psi[k], pose.o2[0, k], pose.o2[1, k],
+                       spaces[k] * engine.cs.tooth_space_angle)
+        for j, mesh in enumerate((models.fs_right, models.fs_left)):
+            # fcl's BVH distance is exact for clear meshes and 0 for meshes in collision
+            dist = manager.min_distance_single(mesh, transform=T)
+            if dist > 0:
+                c3[k, j] = dist
+                continue
+            hit, contacts = manager.in_collision_single(mesh, transform=T, return_data=True)
+            if hit:
+                collide[k, j] = True
+                fcl_depth[k, j] = max((c.depth for c in contacts), default=0.0)
+                # depth against the same ring piece in the space frame (a small mesh)
+                Tl = _transform(pose.psi[k], pose.o2[0, k], pose.o2[1, k], 0.0)
+                c3[k, j] = -_vertex_depth(models.cs_local, mesh, Tl)
+            else:
+                c3[k, j] = dist
+        if progress and (k + 1) % 500 == 0:
+            progress(f"  3D check: {k + 1}/{nq} tooth placements")
+    return c3, collide, fcl_depth
+
+
+def _bvh(mesh):
+    """fcl's BVH of the lateral faces of a prism along z. The caps of the half-tooth and of the
+    ring piece lie in the same two planes (z = 0 and the face width; every placement is a
+    motion in the plane), so the distance of two such prisms and any crossing of them are found
+    on their lateral faces; the cap triangles (long slivers across the whole outline, whose
+    bounding volumes overlap everywhere) would only slow the traversal down, about 14 times on
+    the reference."""
+    import fcl
+
+    faces = mesh.faces[np.abs(mesh.face_normals[:, 2]) < 0.5]
+    m = fcl.BVHModel()
+    m.beginModel(len(mesh.vertices), len(faces))
+    m.addSubModel(np.asarray(mesh.vertices, float), np.asarray(faces, np.int32))
+    m.endModel()
+    return m
+
+
+def _pairs_local(models, pose, progress):
+    """Each placed half-tooth against the ring piece in the frame of its own space."""
+    import fcl
+
+    cs_obj = fcl.CollisionObject(_bvh(models.cs_local), fcl.Transform())
+    halves = [fcl.CollisionObject(_bvh(m), fcl.Transform())
+              for m in (models.fs_right, models.fs_left)]
+    nq = len(pose.psi)
+    c3 = np.empty((nq, 2))
+    fcl_depth = np.zeros((nq, 2))
+    collide = np.zeros((nq, 2), bool)
+    hits = []
+    request = fcl.DistanceRequest(enable_signed_distance=True)
+    for k in range(nq):
+        T = _transform(pose.psi[k], pose.o2[0, k], pose.o2[1, k], 0.0)
+        tf = fcl.Transform(T[:3, :3], T[:3, 3])
+        for j, obj in enumerate(halves):
+            obj.setTransform(tf)
+            # fcl's BVH distance is exact for clear meshes and 0 for meshes in collision
+            dist = fcl.distance(obj, cs_obj, request, fcl.DistanceResult())
+            c3[k, j] = dist
+            if dist > 0:
+                continue
+            res = fcl.CollisionResult()
+            if fcl.collide(obj, cs_obj, fcl.CollisionRequest(num_max_contacts=100000,
+                                                             enable_contact=True), res):
+                collide[k, j] = True
+                fcl_depth[k, j] = max((c.penetration_depth for c in res.contacts), default=0.0)
+                hits.append((k, j, T))
+        if progress and (k + 1) % 500 == 0:
+            progress(f"  3D check: {k + 1}/{nq} tooth placements")
+    if hits:
+        depth = _vertex_depths_2d(models, hits)
+        for (k, j, _), dep in zip(hits, depth):
+            c3[k, j] = -dep
+    return c3, collide, fcl_depth
+
+
+def _vertex_depths_2d(models, hits) -> np.ndarray:
+    """Per colliding placement: the deepest vertex of the placed half-tooth inside the ring
+    piece (>= 0), mm. Both are prisms along z and the depths are far below half the prism
+    height, so the signed distance of a vertex at mid-height is its signed 2D distance to the
+    piece's outline: the same number :func:`_vertex_depth` gets from trimesh."""
+    import shapely
+
+    poly = shapely.Polygon(models.cs_local_outline)
+    ring = poly.exterior
+    shapely.prepare(poly)
+    shapely.prepare(ring)
+    out = np.zeros(len(hits))
+    for n, (k, j, T) in enumerate(hits):
+        mesh = (models.fs_right, models.fs_left)[j]
+        v = mesh.vertices[np.isclose(mesh.vertices[:, 2], 0.0)]
+        xy = v[:, :2] @ T[:2, :2].T + T[:2, 3]
+        inside = shapely.contains_xy(poly, xy[:, 0], xy[:, 1])
+        if inside.any():
+            pts = shapely.points(xy[inside])
+            out[n] = float(shapely.distance(pts, ring).max())
+    return out
 
 
 def _vertex_depth(cs_mesh, mesh, T) -> float:
