@@ -185,8 +185,10 @@ def write_html(path: Path, report: dict, figures: dict[str, Path]) -> Path:
         parts.append(_table(["quantity", "value"], [
             ["chord tolerance [um]", _fmt(m3["tolerance"], UM)],
             ["tooth placements (pairs x 2 flanks)", str(m3["pairs"])],
-            ["faces: FS half tooth / CS ring",
-             f"{m3['faces']['fs_half_tooth']} / {m3['faces']['cs_ring']}"],
+            ["faces: FS half tooth / CS " + ("ring" if "cs_ring" in m3["faces"]
+                                             else "ring piece around three spaces"),
+             f"{m3['faces']['fs_half_tooth']} / "
+             f"{m3['faces'].get('cs_ring', m3['faces'].get('cs_piece'))}"],
             ["3D collisions / 2D interferences",
              f"{m3['collisions_3d']} / {m3['interferences_2d']}"],
             ["largest |3D - 2D| where clear [um]", _fmt(m3["max_clear_deviation"], UM)],
