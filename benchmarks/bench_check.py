@@ -98,7 +98,7 @@ def main(argv=None) -> int:
         r = check_3d(engine, angles=DEFAULTS["angles_3d"], tol=DEFAULTS["tessellation"])
         t3 = time.perf_counter() - t
         print(f"3D check: {r['pairs']} tooth placements x 2 flanks at chord "
-              f"{r['tolerance'] * 1e3:g} um ({r['faces']['cs_ring']} CS faces): {t3:.1f} s "
+              f"{r['tolerance'] * 1e3:g} um ({r['faces'].get('cs_ring', r['faces'].get('cs_piece'))} CS faces): {t3:.1f} s "
               f"(mesh build {r['mesh_time_s']:.2f} s); {r['collisions_3d']} collisions, "
               f"{len(r['disagreements'])} disagreements, {r['unexplained']} unexplained, "
               f"max |3D-2D| clear {r['max_clear_deviation'] * 1e3:.4f} um")

@@ -56,7 +56,7 @@ class PartModel:
         from gearcad.core.outputs import checked_output
         from gearcad.solids.export import export_step
 
-        return export_step(self.shape, checked_output(path), pcurves=self.name != "assembly")
+        return export_step(self.shape, checked_output(path))
 
     def export_stl(self, path, tolerance: float | None = None) -> Path:
         """Binary STL, watertight; ``tolerance`` is the chord error in mm (default 1e-3)."""
@@ -191,9 +191,15 @@ STEPS = ("analyze", "build", "check")
 
 def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
         formats=("step", "stl", "dxf"), angles: int | None = None, run_3d: bool = True,
-        steps=STEPS, progress: Progress = print) -> dict:
+        steps=STEPS, progress: Progress = print, parallel: bool = True) -> dict:
     """The main job: analysis, solids and checks of one design into ``out_dir``
-    (``analysis.json``, ``conjugate.png``, the solids, ``check/``); returns what it wrote."""
+    (``analysis.json``, ``conjugate.png``, the solids, ``check/``); returns what it wrote.
+
+    The solids and the checks need only the analysis, so with ``parallel`` (and where the
+    platform forks) the solids are built and exported in a forked worker while this process
+    writes the analysis record and runs the checks; the check report is written only once the
+    solids are complete, so a failing build leaves the same files behind as in the sequential
+    order (``parallel=False``), and the files are the same either way."""
     from gearcad.core import outputs
     from gearcad.engineering.analysis_report import analysis_record, summary
     from gearcad.engineering.contact import contact_quantities
@@ -205,34 +211,60 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
     n = len(steps)
     say(f"[1/{n}] conjugate analysis ({principle}) ...")
     a = analyze(design, principle, "envelope", samples)
-    agreement = theory_agreement(a)
-    cq = contact_quantities(a)
-    say(summary(a, agreement, cq))
-    out_dir.mkdir(parents=True, exist_ok=True)
-    outputs.write_json(out_dir / "analysis.json", analysis_record(a, agreement, cq))
-    from gearcad.pictures.conjugate import plot_analysis
+    worker = None
+    if "build" in steps and "check" in steps and parallel:
+        from gearcad.solids.worker import start_build
 
-    plot_analysis(a, out_dir / "conjugate.png")
-    say(f"  wrote {out_dir / 'analysis.json'}, {out_dir / 'conjugate.png'}")
-    result["analysis"] = {"concave": a.cs.concave.as_dict(),
-                          "convex": a.cs.convex.as_dict() if a.cs.convex else None,
-                          "root_radius": a.cs.root_radius, "tip_radius": a.cs.tip_radius}
-    k = 1
-    if "build" in steps:
-        k += 1
-        say(f"[{k}/{n}] solids ...")
-        from gearcad.solids.build import build_all
+        worker = start_build(design, a, out_dir, tuple(formats), progress)
+    try:
+        agreement = theory_agreement(a)
+        cq = contact_quantities(a)
+        say(summary(a, agreement, cq))
+        out_dir.mkdir(parents=True, exist_ok=True)
+        outputs.write_json(out_dir / "analysis.json", analysis_record(a, agreement, cq))
+        from gearcad.pictures.conjugate import plot_analysis
 
-        result["build"] = build_all(design, a, out_dir, formats=tuple(formats), progress=progress)
-    if "check" in steps:
-        k += 1
-        say(f"[{k}/{n}] meshing checks ...")
-        from gearcad.checks.pipeline import check_all
+        plot_analysis(a, out_dir / "conjugate.png")
+        say(f"  wrote {out_dir / 'analysis.json'}, {out_dir / 'conjugate.png'}")
+        result["analysis"] = {"concave": a.cs.concave.as_dict(),
+                              "convex": a.cs.convex.as_dict() if a.cs.convex else None,
+                              "root_radius": a.cs.root_radius, "tip_radius": a.cs.tip_radius}
+        k = 1
+        if "build" in steps:
+            k += 1
+            say(f"[{k}/{n}] solids ..." + (" (beside the checks)" if worker else ""))
+            if worker is None:
+                from gearcad.solids.build import build_all
 
-        report = check_all(design, out_dir, angles=angles, cs_principle=principle,
-                           progress=progress, analysis=a, run_3d=run_3d)
-        # the full report is check/report.json; the job's result keeps the verdict and paths
-        result["check"] = {k2: report[k2] for k2 in ("summary", "backlash", "paths", "timings_s")
-                           if k2 in report}
+                result["build"] = build_all(design, a, out_dir, formats=tuple(formats),
+                                            progress=progress)
+        if "check" in steps:
+            k += 1
+            say(f"[{k}/{n}] meshing checks ...")
+            report = _check_job(design, a, out_dir, angles, principle, run_3d, progress,
+                                worker, result)
+            # the full report is check/report.json; the job's result keeps the verdict and paths
+            result["check"] = {k2: report[k2] for k2 in ("summary", "backlash", "paths",
+                                                          "timings_s") if k2 in report}
+    finally:
+        if worker is not None:
+            worker.close()
     return result
 
+
+def _check_job(design, a, out_dir, angles, principle, run_3d, progress, worker, result) -> dict:
+    """The checks (as :func:`gearcad.checks.pipeline.check_all`); with a build ``worker``, the
+    report is written once the worker has delivered the solids (its error is raised first)."""
+    from gearcad.checks import pipeline
+    from gearcad.checks.settings import resolve_settings
+
+    t0 = time.perf_counter()
+    settings = resolve_settings(design, principle, run_3d, 1001, None, angles=angles)
+    ctx = pipeline.run_stages(pipeline.prepare(design, settings, a, progress))
+    report = pipeline.report_dict(ctx)
+    ctx.timings["total"] = time.perf_counter() - t0
+    if worker is not None:
+        result["build"] = worker.result()
+    pipeline.write_report(ctx, report, out_dir)
+    report["timings_s"]["total"] = time.perf_counter() - t0
+    return report

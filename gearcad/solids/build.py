@@ -157,7 +157,7 @@ def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
             for name in ("flexspline", "circular_spline", "wave_generator"):
                 E.export_step(parts[name], tmp / f"{name}.step")
                 written[f"{name}.step"] = out_dir / f"{name}.step"
-            E.export_step(E.assembly(parts), tmp / "assembly.step", pcurves=False)
+            E.export_step(E.assembly(parts), tmp / "assembly.step")
             written["assembly.step"] = out_dir / "assembly.step"
             timings["step"] = time.perf_counter() - t
             say(f"  STEP: 3 parts + assembly, {timings['step']:.2f} s")

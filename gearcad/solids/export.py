@@ -35,10 +35,12 @@ STL_ANGULAR_TOLERANCE = 0.1  # rad
 # STEP
 
 
-def export_step(shape, path, pcurves: bool = True) -> Path:
-    """STEP AP214 with names and colours. Part files carry the p-curves (2D parameter-space
-    curves of every edge; some CAM readers want them); the assembly, a viewing file, is
-    written without them (half the time)."""
+def export_step(shape, path, pcurves: bool = False) -> Path:
+    """STEP AP214 with names and colours. The files carry the edges' 3D curves only: the
+    p-curves (2D parameter-space curves of every edge on each of its faces, optional in STEP)
+    made up two thirds of a toothed part's file, and readers rebuild them as they heal the
+    shape (reading them in saves no time). ``pcurves=True`` writes them for a reader that
+    insists."""
     from build123d import export_step as _export
 
     with atomic_path(path) as tmp:

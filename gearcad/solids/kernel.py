@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 from contextlib import contextmanager
 
+import numpy as np
+
 from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut, BRepAlgoAPI_Fuse
 from OCP.BRepBuilderAPI import (BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace,
                                 BRepBuilderAPI_MakeVertex, BRepBuilderAPI_MakeWire)
@@ -235,3 +237,152 @@ def check_valid(shape, what: str):
         raise BuildError(f"{what}: the solid has non-positive volume {v:.6g} mm^3 "
                          f"(inside-out outline)")
     return v
+
+
+# ----------------------------------------------------------------------------------------------
+# toothed prisms with their caps in sectors
+
+#: teeth per cap sector. A planar face bounded by one wire of n edges costs a STEP reader (its
+#: shape healing), the validity check and the mesher time that grows about as n^2 to n^3: a
+#: closed cap of a 160-tooth outline (1,300 edges) takes seconds to read back, ten sectors of
+#: 16 teeth a few hundredths. The split is topological only: the solid, its volume and its
+#: lateral faces are unchanged.
+TEETH_PER_SECTOR = 10
+
+
+def _angle(p) -> float:
+    return math.atan2(float(p[1]), float(p[0]))
+
+
+def sector_splits(pieces: list[Piece], n_sectors: int, circle_radius: float,
+                  holes=()) -> list[int]:
+    """Indices of the pieces (of a counter-clockwise closed outline) at whose start vertex the
+    caps are split by a radial line to the circle of ``circle_radius``: vertices on the
+    outline's extreme radius nearest the circle (the FS roots, the CS tips), about evenly
+    spaced in angle, with radial lines that clear every hole ((centre, radius) pairs)."""
+    starts = np.array([pc.prim.start for pc in pieces], float)
+    r = np.hypot(starts[:, 0], starts[:, 1])
+    near = r.min() if circle_radius < r.mean() else r.max()
+    cand = np.nonzero(np.abs(r - near) <= 1e-6 * max(1.0, near))[0]
+    if len(cand) < n_sectors:
+        raise BuildError(f"only {len(cand)} outline vertices to split the caps at")
+    ang = np.arctan2(starts[cand, 1], starts[cand, 0])
+
+    def clear(i) -> bool:
+        p = starts[i]
+        u = p / np.hypot(*p)
+        a, b = sorted((circle_radius, float(np.hypot(*p))))
+        for c, rh in holes:
+            t = min(max(float(np.dot(c, u)), a), b)
+            if np.hypot(*(np.asarray(c) - t * u)) <= rh * 1.05:
+                return False
+        return True
+
+    out = []
+    step = 2 * math.pi / n_sectors
+    for k in range(n_sectors):
+        target = ang[0] + k * step
+        order = np.argsort(np.abs((ang - target + math.pi) % (2 * math.pi) - math.pi))
+        i = next((int(cand[j]) for j in order if clear(int(cand[j]))), None)
+        if i is None:
+            raise BuildError("no radial line clears the holes to split the caps")
+        out.append(i)
+    out = sorted(set(out))
+    if len(out) < 2:
+        raise BuildError("the caps need at least two sectors")
+    return out
+
+
+def sector_faces(pieces: list[Piece], circle_radius: float, splits: list[int],
+                 outline_outside: bool, holes=()) -> list:
+    """The planar region between a closed counter-clockwise outline and a circle centred on the
+    axis, as one face per sector between consecutive split vertices (see
+    :func:`sector_splits`). The faces share their radial edges and the outline edges.
+    ``outline_outside``: the outline bounds the region outside (FS: toothed rim around its
+    bore), else inside (CS: tooth spaces inside the ring). ``holes``: (centre, radius) pairs,
+    each a circular hole of the sector that contains its centre."""
+    edges = edges_from_pieces(pieces)
+    n = len(pieces)
+    vtx = [TopoDS.Vertex(_first_vertex(e)) for e in edges]
+    circ = Geom_Circle(gp_Ax2(gp_Pnt(0, 0, 0), _Z), circle_radius)
+    cverts, radials = [], []
+    for i in splits:
+        a = _angle(pieces[i].prim.start)
+        cv = BRepBuilderAPI_MakeVertex(gp_Pnt(circle_radius * math.cos(a),
+                                              circle_radius * math.sin(a), 0.0)).Vertex()
+        cverts.append((a, cv))
+        radials.append(BRepBuilderAPI_MakeEdge(cv, vtx[i]).Edge())
+    m = len(splits)
+    faces = []
+    for k in range(m):
+        i0, i1 = splits[k], splits[(k + 1) % m]
+        run = [edges[j % n] for j in range(i0, i1 if i1 > i0 else i1 + n)]
+        a0, c0 = cverts[k]
+        a1, c1 = cverts[(k + 1) % m]
+        if a1 <= a0:
+            a1 += 2 * math.pi
+        arc = BRepBuilderAPI_MakeEdge(circ, c0, c1).Edge()
+        r0, r1 = radials[k], radials[(k + 1) % m]
+        if outline_outside:
+            wire_edges = run + [r1.Reversed(), arc.Reversed(), r0]
+        else:
+            wire_edges = [arc, r1] + [e.Reversed() for e in reversed(run)] + [r0.Reversed()]
+        wire = wire_from_edges(wire_edges)
+        inner = []
+        for c, rh in holes:
+            ac = _angle(c)
+            if (ac - a0) % (2 * math.pi) < (a1 - a0):
+                inner.append(circle_wire(rh, c, ccw=False))
+        faces.append(planar_face(wire, inner))
+    return faces
+
+
+def _first_vertex(edge):
+    from OCP.TopExp import TopExp
+
+    return TopExp.FirstVertex_s(TopoDS.Edge(edge), True)
+
+
+def sector_prism(faces, height: float):
+    """One solid: the sector faces (sharing their radial edges) extruded by ``height`` along z,
+    without the inner walls that the shared radial edges would sweep."""
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakePrism
+    from OCP.TopAbs import TopAbs_FACE, TopAbs_SOLID
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS_Shell, TopoDS_Solid
+    from OCP.collections import (
+        IndexedDataMap_TopoDS_Shape_List_TopoDS_Shape_TopTools_ShapeMapHasher as ShapeOwners)
+    from OCP.TopExp import TopExp
+
+    comp = TopoDS_Compound()
+    bld = BRep_Builder()
+    bld.MakeCompound(comp)
+    for f in faces:
+        bld.Add(comp, f)
+    mk = BRepPrimAPI_MakePrism(comp, gp_Vec(0, 0, height), True)
+    mk.Build()
+    if not mk.IsDone():
+        raise BuildError("the extrusion failed")
+    swept = mk.Shape()
+    owners = ShapeOwners()
+    TopExp.MapShapesAndAncestors_s(swept, TopAbs_FACE, TopAbs_SOLID, owners)
+    shell = TopoDS_Shell()
+    bld.MakeShell(shell)
+    sx = TopExp_Explorer(swept, TopAbs_SOLID)
+    n_solids = 0
+    while sx.More():
+        n_solids += 1
+        fx = TopExp_Explorer(sx.Current(), TopAbs_FACE)
+        while fx.More():
+            f = fx.Current()
+            if owners.FindFromKey(f).Size() == 1:   # a wall between two sectors has two
+                bld.Add(shell, f)
+            fx.Next()
+        sx.Next()
+    if n_solids != len(faces):
+        raise BuildError(f"the sector extrusion made {n_solids} solids from {len(faces)} faces")
+    shell.Closed(True)
+    solid = TopoDS_Solid()
+    bld.MakeSolid(solid)
+    bld.Add(solid, shell)
+    return solid

@@ -79,14 +79,23 @@ class FlexsplinePlan(BaseSketchObject):
         self.tip_radius = dims.r_tip
         self.bore_radius = dims.r_bore
         self.outline_area = abs(area) - math.pi * dims.r_bore**2
+        self._ccw = ccw
         super().__init__(Face(face))
+
+    def sector_faces(self):
+        """The plan as planar faces of about ``K.TEETH_PER_SECTOR`` teeth each (radial lines
+        from the bore to tooth roots); they cover exactly the plan's face."""
+        n = max(2, round(self.z / K.TEETH_PER_SECTOR))
+        splits = K.sector_splits(self._ccw, n, self.bore_radius)
+        return K.sector_faces(self._ccw, self.bore_radius, splits, outline_outside=True)
 
 
 def _extrude_plan(part, plan, width: float, what: str, step: str, check: bool, attrs) -> object:
     """Extrude a toothed plan once by ``width``; check the solid (unless ``check`` is off),
     and copy the plan's defining numbers onto the part."""
     with K.kernel_step(step):
-        solid = K.single_solid(K.prism(plan.wrapped, width), what)
+        # the caps in sectors: the same solid, far lighter to read back, check and mesh
+        solid = K.sector_prism(plan.sector_faces(), width)
     part.volume_brep = K.check_valid(solid, what) if check else None
     part.plan = plan
     for k in attrs:
@@ -198,14 +207,18 @@ class CircularSplinePlan(BaseSketchObject):
         pieces = cs_outline(cs, dims.exact_spline)
         self.outline_check = check_outline(pieces, "circular spline outline "
                                                    "(circular_spline.* keys)")
+        bolts = []
+        if dims.bolt_count:
+            bolts = [(c, dims.bolt_hole_diameter / 2)
+                     for c in bolt_centers(dims.bolt_count, dims.bolt_circle_diameter,
+                                           math.pi / dims.bolt_count)]
         with K.kernel_step("circular spline plan (circular_spline.outer_diameter, bolt_*)"):
             outer = K.circle_wire(dims.outer_diameter / 2, ccw=True)
             holes = [K.outline_wire(_cw(pieces))]
-            if dims.bolt_count:
-                holes += [K.circle_wire(dims.bolt_hole_diameter / 2, c, ccw=False)
-                          for c in bolt_centers(dims.bolt_count, dims.bolt_circle_diameter,
-                                                math.pi / dims.bolt_count)]
+            holes += [K.circle_wire(r, c, ccw=False) for c, r in bolts]
             face = K.planar_face(outer, holes)
+        self._ccw = _ccw(pieces)
+        self._bolts = bolts
         self.pieces = pieces
         self.z = d.z2
         self.module = d.module
@@ -215,6 +228,15 @@ class CircularSplinePlan(BaseSketchObject):
         self.outer_radius = dims.outer_diameter / 2
         self.exact_spline = dims.exact_spline
         super().__init__(Face(face))
+
+    def sector_faces(self):
+        """The plan as planar faces of about ``K.TEETH_PER_SECTOR`` teeth each (radial lines
+        from the outer circle to tooth-space roots, clear of the bolt holes); they cover
+        exactly the plan's face."""
+        n = max(2, round(self.z / K.TEETH_PER_SECTOR))
+        splits = K.sector_splits(self._ccw, n, self.outer_radius, self._bolts)
+        return K.sector_faces(self._ccw, self.outer_radius, splits, outline_outside=False,
+                              holes=self._bolts)
 
 
 class CircularSpline(BasePartObject):
