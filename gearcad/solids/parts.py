@@ -90,12 +90,17 @@ class FlexsplinePlan(BaseSketchObject):
         return K.sector_faces(self._ccw, self.bore_radius, splits, outline_outside=True)
 
 
-def _extrude_plan(part, plan, width: float, what: str, step: str, check: bool, attrs) -> object:
+def _extrude_plan(part, plan, width: float, what: str, step: str, check: bool, attrs,
+                  sectors: bool = True) -> object:
     """Extrude a toothed plan once by ``width``; check the solid (unless ``check`` is off),
-    and copy the plan's defining numbers onto the part."""
+    and copy the plan's defining numbers onto the part. ``sectors``: the caps in sectors of
+    about ``K.TEETH_PER_SECTOR`` teeth (the same solid, far lighter to read back, check and
+    mesh); without, each cap is one face (kept for comparison)."""
     with K.kernel_step(step):
-        # the caps in sectors: the same solid, far lighter to read back, check and mesh
-        solid = K.sector_prism(plan.sector_faces(), width)
+        if sectors:
+            solid = K.sector_prism(plan.sector_faces(), width)
+        else:
+            solid = K.single_solid(K.prism(plan.wrapped, width), what)
     part.volume_brep = K.check_valid(solid, what) if check else None
     part.plan = plan
     for k in attrs:
@@ -107,13 +112,13 @@ def _extrude_plan(part, plan, width: float, what: str, step: str, check: bool, a
 class FlexsplineRim(BasePartObject):
     """The toothed rim alone: the FS plan extruded once by the face width."""
 
-    def __init__(self, analysis, dims, check: bool = True, mode=None):
+    def __init__(self, analysis, dims, check: bool = True, mode=None, sectors: bool = True):
         # inside Flexspline the fused part is checked instead (check=False); benchmarks time
         # the construction alone with check=False
         solid = _extrude_plan(self, FlexsplinePlan(analysis, dims), dims.face_width,
                               "flexspline rim", "flexspline rim (flexspline.face_width)", check,
                               ("z", "module", "pitch_radius", "neutral_radius", "root_radius",
-                               "tip_radius", "bore_radius", "outline_check"))
+                               "tip_radius", "bore_radius", "outline_check"), sectors)
         super().__init__(Solid(solid))
         self.label = "flexspline_rim"
 
@@ -155,9 +160,9 @@ class Flexspline(BasePartObject):
     once from its plan; the rest is one revolution with the bolt holes cut by one boolean, and
     the two are glued on their shared plane z = b."""
 
-    def __init__(self, analysis, dims, mode=None):
+    def __init__(self, analysis, dims, mode=None, sectors: bool = True):
         f = dims
-        rim = FlexsplineRim(analysis, f, check=False)
+        rim = FlexsplineRim(analysis, f, check=False, sectors=sectors)
         keys = ("flexspline.length, wall_thickness, fillet_radius, diaphragm_thickness, "
                 "hub_*")
         with K.kernel_step(f"flexspline body ({keys})"):
@@ -242,12 +247,12 @@ class CircularSplinePlan(BaseSketchObject):
 class CircularSpline(BasePartObject):
     """The CS ring: its plan extruded once by the face width (z = 0 .. b)."""
 
-    def __init__(self, analysis, dims, check: bool = True, mode=None):
+    def __init__(self, analysis, dims, check: bool = True, mode=None, sectors: bool = True):
         # check=False only for timing the construction alone (benchmarks)
         solid = _extrude_plan(self, CircularSplinePlan(analysis, dims), dims.face_width,
                               "circular spline", "circular spline (circular_spline.face_width)",
                               check, ("z", "module", "pitch_radius", "root_radius", "tip_radius",
-                                      "outer_radius", "outline_check", "exact_spline"))
+                                      "outer_radius", "outline_check", "exact_spline"), sectors)
         self.dims = dims
         super().__init__(Solid(solid))
         self.label = "circular_spline"
