@@ -109,6 +109,108 @@ def _umask() -> int:
     return m
 
 
+#: rough cost of each export on the reference (s), to share the exports between two processes
+_COST = {"flexspline.stl": 2.5, "circular_spline.stl": 1.7, "assembly.step": 1.2,
+         "flexspline.step": 0.45, "circular_spline.step": 0.45, "wave_generator.step": 0.45,
+         "profiles.dxf": 0.4}
+
+
+def export_jobs(formats, parts, dims, analysis, tmp: Path, fine: float, coarse: float) -> dict:
+    """{file name: a function that writes it into ``tmp``}, in the order of the formats."""
+    from gearcad.solids import export as E
+
+    jobs = {}
+    if "step" in formats:
+        for name in ("flexspline", "circular_spline", "wave_generator"):
+            jobs[f"{name}.step"] = (lambda n=name: E.export_step(parts[n], tmp / f"{n}.step"))
+        jobs["assembly.step"] = lambda: E.export_step(E.assembly(parts), tmp / "assembly.step")
+    if "stl" in formats:
+        bands = {"flexspline": (dims.flexspline.r_root - 1e-6, dims.flexspline.r_tip + 1e-6),
+                 "circular_spline": (dims.circular_spline.r_tip - 1e-6,
+                                     dims.circular_spline.r_root + 1e-6),
+                 "wave_generator": None}
+        bodies = {"flexspline": parts["flexspline"],
+                  "circular_spline": parts["circular_spline"],
+                  "wave_generator": parts["wave_generator"].cam}
+        if getattr(parts["wave_generator"], "bearing", None) is not None:
+            # its own file: cam and ring share the cam surface, one mesh would not be
+            # a closed manifold
+            bodies["wave_generator_bearing"] = parts["wave_generator"].bearing
+            bands["wave_generator_bearing"] = None
+        for name, body in bodies.items():
+            jobs[f"{name}.stl"] = (lambda n=name, b=body: E.export_stl(b, tmp / f"{n}.stl",
+                                                                      bands[n], fine, coarse))
+    if "dxf" in formats:
+        jobs["profiles.dxf"] = lambda: E.export_dxf(analysis, tmp / "profiles.dxf")
+    return jobs
+
+
+def _timed(jobs: dict, names) -> dict:
+    out = {}
+    for n in names:
+        t = time.perf_counter()
+        jobs[n]()
+        out[n] = time.perf_counter() - t
+    return out
+
+
+def run_jobs(jobs: dict, parallel: bool = True) -> dict:
+    """Run the export jobs; returns {file name: seconds} (and ``_wall``). With ``parallel``
+    the jobs are shared by their rough cost between this process and a forked child (the
+    parts are inherited, nothing is copied back but the timings): the STEP writer and the
+    mesher are single-threaded, so the two halves run on the two cores. The child meshes
+    without OCCT's thread pool (threads do not survive a fork). An error in either half is
+    raised here; the files are all in the caller's temporary folder."""
+    import multiprocessing
+
+    t0 = time.perf_counter()
+    names = list(jobs)
+    if not parallel or len(names) < 2 or "fork" not in multiprocessing.get_all_start_methods():
+        out = _timed(jobs, names)
+        out["_wall"] = time.perf_counter() - t0
+        return out
+    mine, theirs, load = [], [], [0.0, 0.0]
+    for n in sorted(names, key=lambda n: -_COST.get(n, 0.2)):
+        k = 0 if load[0] <= load[1] else 1
+        (mine, theirs)[k].append(n)
+        load[k] += _COST.get(n, 0.2)
+    mine.sort(key=names.index)
+    theirs.sort(key=names.index)
+    ctx = multiprocessing.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_child_jobs, args=(send, jobs, theirs), daemon=True)
+    proc.start()
+    send.close()
+    try:
+        out = _timed(jobs, mine)
+        try:
+            kind, payload = recv.recv()
+        except EOFError:
+            kind, payload = "error", f"the export worker ended (exit code {proc.exitcode})"
+    finally:
+        proc.join()
+        recv.close()
+    if kind == "error":
+        # a kernel or IO failure arrives as its message: build_all words it as its own
+        raise RuntimeError(payload) if isinstance(payload, str) else payload
+    out.update(payload)
+    out["_wall"] = time.perf_counter() - t0
+    return out
+
+
+def _child_jobs(conn, jobs, names):
+    from gearcad.solids import export as E
+
+    E.MESH_IN_PARALLEL = False
+    try:
+        conn.send(("ok", _timed(jobs, names)))
+    except BaseException as exc:  # noqa: BLE001 - raised again in the parent
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        conn.send(("error", exc if isinstance(exc, (BuildError, DesignError)) else msg))
+    finally:
+        conn.close()
+
+
 def make_parts(design, analysis, progress=print):
     """The part dimensions and the three parts (build123d objects, each checked valid when
     built). Returns (dims, parts, outline checks, seconds)."""
@@ -126,14 +228,17 @@ def make_parts(design, analysis, progress=print):
 
 
 def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
-              progress=print, built=None) -> dict:
+              progress=print, built=None, parallel: bool = True) -> dict:
     """Build the three parts and write the requested exports into ``out_dir`` (the design's
     folder, e.g. ``out/<name>``; files land directly in it). Returns {file kind: Path}.
     ``built``: the result of :func:`make_parts`, when the parts are already built.
 
     All files are written into a temporary folder beside ``out_dir`` and moved in only when
     every one of them is complete; on any error nothing is left behind. Raises DesignError for
-    bad part dimensions and BuildError for kernel failures (one line each)."""
+    bad part dimensions and BuildError for kernel failures (one line each).
+
+    With ``parallel`` (and where the platform forks), the exports are shared between this
+    process and a forked one (see :func:`run_jobs`); the files are the same either way."""
     from gearcad.solids import export as E
 
     say = progress or (lambda *_: None)
@@ -152,41 +257,18 @@ def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
                                 dir=out_dir.parent))
     written: dict[str, Path] = {}
     try:
-        if "step" in formats:
-            t = time.perf_counter()
-            for name in ("flexspline", "circular_spline", "wave_generator"):
-                E.export_step(parts[name], tmp / f"{name}.step")
-                written[f"{name}.step"] = out_dir / f"{name}.step"
-            E.export_step(E.assembly(parts), tmp / "assembly.step")
-            written["assembly.step"] = out_dir / "assembly.step"
-            timings["step"] = time.perf_counter() - t
-            say(f"  STEP: 3 parts + assembly, {timings['step']:.2f} s")
-        if "stl" in formats:
-            t = time.perf_counter()
-            bands = {"flexspline": (dims.flexspline.r_root - 1e-6, dims.flexspline.r_tip + 1e-6),
-                     "circular_spline": (dims.circular_spline.r_tip - 1e-6,
-                                         dims.circular_spline.r_root + 1e-6),
-                     "wave_generator": None}
-            bodies = {"flexspline": parts["flexspline"],
-                      "circular_spline": parts["circular_spline"],
-                      "wave_generator": parts["wave_generator"].cam}
-            if getattr(parts["wave_generator"], "bearing", None) is not None:
-                # its own file: cam and ring share the cam surface, one mesh would not be
-                # a closed manifold
-                bodies["wave_generator_bearing"] = parts["wave_generator"].bearing
-                bands["wave_generator_bearing"] = None
-            for name, body in bodies.items():
-                E.export_stl(body, tmp / f"{name}.stl", bands[name], fine, coarse)
-                written[f"{name}.stl"] = out_dir / f"{name}.stl"
-            timings["stl"] = time.perf_counter() - t
-            say(f"  STL: flank tolerance {fine:g} mm, body {coarse:g} mm, "
-                f"{timings['stl']:.2f} s")
-        if "dxf" in formats:
-            t = time.perf_counter()
-            E.export_dxf(analysis, tmp / "profiles.dxf")
-            written["profiles.dxf"] = out_dir / "profiles.dxf"
-            timings["dxf"] = time.perf_counter() - t
-            say(f"  DXF: FS and CS outlines, {timings['dxf']:.2f} s")
+        jobs = export_jobs(formats, parts, dims, analysis, tmp, fine, coarse)
+        for name in jobs:
+            written[name] = out_dir / name
+        seconds = run_jobs(jobs, parallel)
+        for fmt, label in (("step", "STEP: 3 parts + assembly"),
+                           ("stl", f"STL: flank tolerance {fine:g} mm, body {coarse:g} mm"),
+                           ("dxf", "DXF: FS and CS outlines")):
+            if fmt in formats:
+                timings[fmt] = sum(t for n, t in seconds.items() if n.endswith("." + fmt))
+                say(f"  {label}, {timings[fmt]:.2f} s")
+        if parallel and len(jobs) > 1:
+            timings["exports_wall"] = seconds["_wall"]
         written["design.json"] = out_dir / "design.json"
         timings["total"] = time.perf_counter() - t0
         rec = design_record(design, analysis, dims, parts, checks, written,

@@ -29,6 +29,7 @@ from gearcad.core.geometry2d import Arc, Line
 STL_FLANK_TOLERANCE = 1e-5   # mm, chord error on the tooth faces
 STL_BODY_TOLERANCE = 1e-3    # mm, chord error elsewhere
 STL_ANGULAR_TOLERANCE = 0.1  # rad
+MESH_IN_PARALLEL = True      # OCCT's thread pool (off in a forked process: no threads there)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -50,10 +51,14 @@ def export_step(shape, path, pcurves: bool = False) -> Path:
 
 
 def assembly(parts: dict):
-    """The three parts placed coaxially as manufactured, with names and colours."""
+    """The three parts placed coaxially as manufactured, with names and colours. The children
+    are copies (the same shapes, names and colours): a build123d compound adopts its children,
+    and a part with a parent is no longer written to STEP as a part of its own."""
+    import copy
+
     from build123d import Compound
 
-    kids = [parts["flexspline"], parts["circular_spline"], parts["wave_generator"]]
+    kids = [copy.copy(parts[n]) for n in ("flexspline", "circular_spline", "wave_generator")]
     return Compound(children=kids, label="harmonic_drive")
 
 
@@ -126,7 +131,7 @@ def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
         p.Deflection = deflection
         p.Angle = angular
         p.Relative = False
-        p.InParallel = True        # faces meshed on all cores
+        p.InParallel = MESH_IN_PARALLEL    # faces meshed on all cores
         p.MeshAlgo = algo
         p.InternalVerticesMode = interior
         p.ControlSurfaceDeflection = interior

@@ -119,8 +119,8 @@ def start_build(design, analysis, out_dir, formats, progress=print):
     parent, child = ctx.Pipe(duplex=False)
     for stream in (sys.stdout, sys.stderr):
         stream.flush()
-    proc = ctx.Process(target=_child, args=(child, design, analysis, os.fspath(out_dir), formats),
-                       daemon=True)
+    # not a daemon: the build shares its exports with a child of its own
+    proc = ctx.Process(target=_child, args=(child, design, analysis, os.fspath(out_dir), formats))
     proc.start()
     child.close()
     return BuildWorker(proc, parent, progress)
