@@ -1,4 +1,4 @@
-"""Benchmark: the meshing checks of the reference design (issue 4).
+"""Benchmark: the meshing checks of the reference design .
 
 1. The full exact 2D sweep, 160 teeth x 181 WG angles x both flanks (57,920 signed
    clearances), against a baseline in the same process: a plain Python loop over teeth, angles

@@ -1,4 +1,4 @@
-"""Build-time benchmark of the toothed solids (issue 3).
+"""Build-time benchmark of the toothed solids .
 
     python benchmarks/bench_solids.py [--repeat N] [--no-full]
 

@@ -53,18 +53,36 @@ class PartModel:
 
     def export_step(self, path) -> Path:
         """STEP AP214 with names and colours, written atomically."""
-        from gearcad.core.outputs import checked_output
-        from gearcad.solids.export import export_step
-
-        return export_step(self.shape, checked_output(path), pcurves=self.name != "assembly")
+        return self._export(path, lambda shape, tmp: _step(shape, tmp, self.name))
 
     def export_stl(self, path, tolerance: float | None = None) -> Path:
         """Binary STL, watertight; ``tolerance`` is the chord error in mm (default 1e-3)."""
-        from gearcad.core.outputs import checked_output
         from gearcad.solids.export import STL_BODY_TOLERANCE, export_stl
 
         tol = STL_BODY_TOLERANCE if tolerance is None else float(tolerance)
-        return export_stl(self.shape, checked_output(path), None, tol, tol)
+        shape = getattr(self.shape, "cam", None) or self.shape   # the WG: its cam (one manifold)
+        return self._export(path, lambda _, tmp: export_stl(shape, tmp, None, tol, tol))
+
+    def _export(self, path, write) -> Path:
+        """Write through a file of the same name in a temporary folder beside ``path`` (the
+        writers want the real suffix), then rename it into place."""
+        import os
+        import tempfile
+
+        from gearcad.core.outputs import checked_output
+
+        target = checked_output(path)
+        with tempfile.TemporaryDirectory(prefix=f".{target.name}.", dir=target.parent) as tmp:
+            tmp_file = Path(tmp) / target.name
+            write(self.shape, tmp_file)
+            os.replace(tmp_file, target)
+        return target
+
+
+def _step(shape, path, name):
+    from gearcad.solids.export import export_step
+
+    return export_step(shape, path, pcurves=name != "assembly")
 
 
 @dataclass(frozen=True)
@@ -113,12 +131,22 @@ def build(analysis: Analysis, progress: Progress = None) -> Parts:
 
     dims, shapes, checks, seconds = make_parts(analysis.design, analysis, progress)
     models = {name: PartModel(name, shape, solid_volume(shape)) for name, shape in shapes.items()}
-    asm = assembly(shapes)
+    asm = assembly({name: _detached(shape) for name, shape in shapes.items()})
     return Parts(design=analysis.design, analysis=analysis, dims=dims,
                  flexspline=models["flexspline"], circular_spline=models["circular_spline"],
                  wave_generator=models["wave_generator"],
                  assembly=PartModel("assembly", asm, sum(m.volume for m in models.values())),
                  outline_checks=checks, seconds=seconds)
+
+
+def _detached(shape):
+    """A copy of a part over the same OCCT shape, so that placing it in the assembly does not
+    re-parent the part itself (a part inside a compound tree no longer exports on its own)."""
+    import copy
+
+    out = copy.copy(shape)
+    out.label, out.color = shape.label, shape.color
+    return out
 
 
 # ---------------------------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""Solids and exports of the reference design (issue 3). The reference is built once per
+"""Solids and exports of the reference design. The reference is built once per
 module with all exports into a temporary folder (never into the repo's out/)."""
 
 from __future__ import annotations
