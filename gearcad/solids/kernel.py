@@ -17,7 +17,6 @@ from OCP.BRepBuilderAPI import (BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeFace
 from OCP.BRepCheck import BRepCheck_Analyzer
 from OCP.BRepGProp import BRepGProp
 from OCP.BRepPrimAPI import BRepPrimAPI_MakeCylinder, BRepPrimAPI_MakePrism, BRepPrimAPI_MakeRevol
-from OCP.collections import HArray1_gp_Pnt
 from OCP.GC import GC_MakeArcOfCircle
 from OCP.Geom import Geom_Circle
 from OCP.GeomAPI import GeomAPI_Interpolate
@@ -25,7 +24,12 @@ from OCP.GProp import GProp_GProps
 from OCP.gp import gp_Ax1, gp_Ax2, gp_Circ, gp_Dir, gp_Pln, gp_Pnt, gp_Vec
 from OCP.TopoDS import TopoDS, TopoDS_Compound, TopoDS_Shape
 from OCP.BRep import BRep_Builder
-from OCP.collections import List_TopoDS_Shape as TopTools_ListOfShape
+try:  # OCP 8 names its collection classes after the element type
+    from OCP.collections import HArray1_gp_Pnt
+    from OCP.collections import List_TopoDS_Shape as TopTools_ListOfShape
+except ModuleNotFoundError:  # OCP 7.9 (the CadQuery 2.8 environment)
+    from OCP.TColgp import TColgp_HArray1OfPnt as HArray1_gp_Pnt
+    from OCP.TopTools import TopTools_ListOfShape
 
 from gearcad.core.errors import BuildError
 from gearcad.core.geometry2d import Arc, Line
