@@ -102,7 +102,7 @@ class ExactKinematics(Kinematics):
 
     def F(self, phi1, anchor: tuple[np.ndarray, np.ndarray] | None = None):
         """Undeformed position of the neutral point at ``phi1``. With ``anchor = (g0, F(g0))``
-        integrate only from the nearby ``g0`` (8 nodes suffice on a short interval)."""
+        integrate only from the nearby ``g0`` (a few Gauss nodes suffice on a short interval)."""
         phi1 = np.asarray(phi1, dtype=float)
         if anchor is not None:
             g0, f0 = anchor

@@ -7,7 +7,7 @@ convex arc AB (``s`` in [0, l1]), straight BC (``s`` in [l1, l2]), concave arc C
 With a parameter set that is not exactly G1 (published sets are rounded), B and C are the
 points of the two arcs at ``delta_L`` and the straight piece joins them, so the outline never
 has a gap; its length is ``|BC|`` and its normal is the perpendicular of B->C. The size of the
-kink is reported by :func:`gearcad.design.g1_residuals`.
+kink is reported by :func:`gearcad.core.design.g1_residuals`.
 """
 
 from __future__ import annotations

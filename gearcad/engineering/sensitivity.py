@@ -50,7 +50,7 @@ def perturbed(design: Design, keep_g1: bool = True, **delta) -> Design:
 
 
 def _flank_mask(a: ConjugateAnalysis, part: str) -> np.ndarray:
-    """The contact points behind a CS arc (the same choice as :func:`gearcad.analysis.analyze`)."""
+    """The contact points behind a CS arc (the same choice as :func:`gearcad.core.analysis.analyze`)."""
     concave, convex = flank_masks(a.roots, a.contact)
     return concave if part == "concave" else convex
 

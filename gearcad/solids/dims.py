@@ -4,7 +4,7 @@ and the cross-key checks (no CAD import here).
 ``d1 = m z1`` is the FS pitch diameter, ``d2 = m z2`` the CS pitch diameter. The FS rim's bore
 sits ``ds`` below the neutral line (the neutral line runs mid-rim, docs/theory.md section 3), so the
 bore radius is ``r_m - ds`` and the rim under the teeth is ``|D| - (r_m - ds)`` thick (about
-``2 ds``). Every check raises a one-line :class:`~gearcad.errors.DesignError` naming the key and
+``2 ds``). Every check raises a one-line :class:`~gearcad.core.errors.DesignError` naming the key and
 the limit.
 """
 
