@@ -80,7 +80,7 @@ def _brute_depths(eng, models, r) -> np.ndarray:
     half-tooth vertex inside it (plain numpy over all segments), 0 where none is inside."""
     from matplotlib.path import Path as MPath
 
-    from gearcad.checks.interference_3d import _transform
+    from gearcad.checks.interference_3d import _side_outlines, _transform
 
     P = models.cs_local_outline
     A, B = P, np.roll(P, -1, axis=0)
@@ -90,9 +90,10 @@ def _brute_depths(eng, models, r) -> np.ndarray:
     out = np.zeros((len(r["phi"]), 2))
     for k in range(len(r["phi"])):
         T = _transform(pose.psi[k], pose.o2[0, k], pose.o2[1, k], 0.0)
-        for j, mesh in enumerate((models.fs_right, models.fs_left)):
-            v = mesh.vertices[np.isclose(mesh.vertices[:, 2], 0.0)][:, :2] @ T[:2, :2].T \
-                + T[:2, 3]
+        outlines = (_side_outlines(eng, float(r["phi"][k]), models.tol)
+                    if hasattr(eng, "side_at") else (models.fs_right_xy, models.fs_left_xy))
+        for j, xy in enumerate(outlines):
+            v = xy @ T[:2, :2].T + T[:2, 3]
             v = v[inside_test.contains_points(v)]
             for p in v:
                 t = np.clip(((p - A) * ab).sum(1) / (ab * ab).sum(1), 0, 1)
@@ -108,7 +109,9 @@ def test_3d_check_at_default_resolution_agrees_with_the_2d_engine(request, name)
     r = check_3d(eng, angles=CHECK_DEFAULTS["angles_3d"], tol=CHECK_DEFAULTS["tessellation"])
     c2, c3, hit, band = r["clearance_2d"], r["clearance_3d"], r["collide_3d"], r["band"]
     assert r["pairs"] > 100
-    assert r["unexplained"] == 0
+    assert r["unexplained"] == 0 and "not explained" not in r["agreement"]
+    assert f"{2 * r['pairs'] - int(((c2 < 0) != hit).sum())} of {2 * r['pairs']}" \
+        in r["agreement"]
     assert not np.any(hit & (c2 > band)) and not np.any(~hit & (c2 < -band))
     clear = ~hit & (c2 >= 0)
     assert np.abs(c3 - c2)[clear].max() <= band + 1e-9

@@ -58,6 +58,24 @@ def fs_half_tooth_outline(profile, tol: float, rim: float = 0.1) -> np.ndarray:
     return np.vstack([pts, end])
 
 
+def half_tooth_outline(side: list, tol: float, rim: float = 0.1) -> np.ndarray:
+    """Closed outline in S1 of the right half of the FS tooth from its right side (half tip
+    line, flank and, where the engine models it, the rim arc to the point M midway to the next
+    tooth), closed ``rim`` below its lowest point."""
+    pts = np.vstack([chain_points(side, tol), [side[-1].end]])
+    end, y0 = pts[-1], pts[:, 1].min() - rim
+    return np.vstack([pts, [[end[0], y0], [0.0, y0]]])
+
+
+def _side_outlines(engine: ClearanceEngine, phi: float, tol: float):
+    """The right and left half-tooth outlines at the pose of ``phi`` (S1): the right side at
+    ``phi`` and the mirror image of the right side at ``-phi`` (the rim between two teeth
+    differs ahead of and behind the tooth)."""
+    right = half_tooth_outline(engine.side_at(phi), tol)
+    left = half_tooth_outline(engine.side_at(-phi), tol)[::-1] * [-1.0, 1.0]
+    return right, left
+
+
 def cs_ring_outline(cs, tol: float) -> np.ndarray:
     """The toothed inner outline of the CS ring (all ``z2`` spaces), S2, closed polyline."""
     one = chain_points(cs.space_chain(), tol)
@@ -95,6 +113,8 @@ class MeshModels:
     n_faces: dict
     cs_local_outline: np.ndarray
     cs_ring_args: tuple
+    fs_right_xy: np.ndarray = None
+    fs_left_xy: np.ndarray = None
     _ring: object = None
 
     @property
@@ -127,7 +147,7 @@ def build_meshes(engine: ClearanceEngine, tol: float = DEFAULT_TOL,
     ring_args = (outer, face_width, [cs_ring_outline(engine.cs, tol)])
     models = MeshModels(fr, fl, local, tol, face_width,
                         {"fs_half_tooth": len(fr.faces), "cs_piece": len(local.faces)},
-                        local_xy, ring_args)
+                        local_xy, ring_args, right, left)
     if ring:
         models.cs  # noqa: B018  (builds the ring now)
     return models
@@ -192,9 +212,9 @@ def check_3d(engine: ClearanceEngine, angles: int = 181, zone: float | None = No
     pose = engine.poses(red_s)
     nq = len(red_s)
     if method == "ring":
-        c3, collide, fcl_depth = _pairs_ring(engine, models, pose, spaces, progress)
+        c3, collide, fcl_depth = _pairs_ring(engine, models, pose, spaces, progress, red_s)
     else:
-        c3, collide, fcl_depth = _pairs_local(models, pose, progress)
+        c3, collide, fcl_depth = _pairs_local(engine, models, pose, progress, red_s)
     band = 2 * tol
     c2 = np.stack([c_right, c_left], axis=1)
     verdict_2d = c2 < 0
@@ -210,8 +230,19 @@ def check_3d(engine: ClearanceEngine, angles: int = 181, zone: float | None = No
                      "clearance_2d": float(c2[k, j]), "clearance_3d": float(c3[k, j]),
                      "why": ("tessellation: |c_2D| within the chord band 2 tol"
                              if explained[k, j] else "unexplained")})
+    unexplained = int(sum(r["why"] == "unexplained" for r in rows))
+    n_differ, n_band = int(differ.sum()), int(explained.sum())
+    text = (f"the 3D verdict equals the exact 2D engine's at {2 * nq - n_differ} of {2 * nq} "
+            f"flank placements")
+    if n_band:
+        text += (f"; at the other {n_band} the exact clearance lies within the chord band "
+                 f"(|c_2D| <= {band * 1e3:.3g} um), where the tessellated outlines may decide "
+                 f"either way")
+    if unexplained:
+        text += f"; {unexplained} disagreements are not explained by the tessellation"
     return {
         "tolerance": tol, "band": band, "zone_phi": zone, "pairs": int(nq),
+        "agreement": text,
         "method": method, "faces": dict(models.n_faces), "mesh_time_s": t_mesh,
         "time_s": time.perf_counter() - t0,
         "tooth": teeth[ti], "theta": theta[ai], "phi": red_s,
@@ -219,11 +250,11 @@ def check_3d(engine: ClearanceEngine, angles: int = 181, zone: float | None = No
         "max_clear_deviation": float(dev[clear].max()) if clear.any() else 0.0,
         "collisions_3d": int(verdict_3d.sum()), "collide_3d": collide, "interferences_2d": int(verdict_2d.sum()),
         "disagreements": rows,
-        "unexplained": int(sum(r["why"] == "unexplained" for r in rows)),
+        "unexplained": unexplained,
     }
 
 
-def _pairs_ring(engine, models, pose, spaces, progress):
+def _pairs_ring(engine, models, pose, spaces, progress, phi):
     """The reference method: every placed half-tooth against the whole ring."""
     from trimesh.collision import CollisionManager
 
@@ -233,10 +264,15 @@ def _pairs_ring(engine, models, pose, spaces, progress):
     c3 = np.empty((nq, 2))
     fcl_depth = np.zeros((nq, 2))
     collide = np.zeros((nq, 2), bool)
+    per_pose = hasattr(engine, "side_at")
     for k in range(nq):
         T = _transform(pose.psi[k], pose.o2[0, k], pose.o2[1, k],
                        spaces[k] * engine.cs.tooth_space_angle)
-        for j, mesh in enumerate((models.fs_right, models.fs_left)):
+        halves = (models.fs_right, models.fs_left)
+        if per_pose:
+            halves = tuple(_extrude(xy, models.face_width)
+                           for xy in _side_outlines(engine, float(phi[k]), models.tol))
+        for j, mesh in enumerate(halves):
             # fcl's BVH distance is exact for clear meshes and 0 for meshes in collision
             dist = manager.min_distance_single(mesh, transform=T)
             if dist > 0:
@@ -273,13 +309,38 @@ def _bvh(mesh):
     return m
 
 
-def _pairs_local(models, pose, progress):
-    """Each placed half-tooth against the ring piece in the frame of its own space."""
+def _lateral_bvh(xy: np.ndarray, height: float):
+    """fcl's BVH of the lateral faces of the prism of the closed outline ``xy`` (two triangles
+    per chord; see :func:`_bvh` for why the caps are left out)."""
+    import fcl
+
+    n = len(xy)
+    verts = np.zeros((2 * n, 3))
+    verts[:n, :2] = xy
+    verts[n:, :2] = xy
+    verts[n:, 2] = height
+    i = np.arange(n)
+    j = (i + 1) % n
+    tris = np.concatenate([np.stack([i, j, n + i], 1), np.stack([j, n + j, n + i], 1)])
+    m = fcl.BVHModel()
+    m.beginModel(2 * n, 2 * n)
+    m.addSubModel(verts, tris.astype(np.int32))
+    m.endModel()
+    return m
+
+
+def _pairs_local(engine, models, pose, progress, phi):
+    """Each placed half-tooth against the ring piece in the frame of its own space. Where the
+    engine models the rim between the teeth per pose, each placement meshes its own outline
+    (the lateral faces only); otherwise the two half-tooth prisms are built once."""
     import fcl
 
     cs_obj = fcl.CollisionObject(_bvh(models.cs_local), fcl.Transform())
-    halves = [fcl.CollisionObject(_bvh(m), fcl.Transform())
-              for m in (models.fs_right, models.fs_left)]
+    per_pose = hasattr(engine, "side_at")
+    fixed = (models.fs_right_xy, models.fs_left_xy)
+    if not per_pose:
+        halves = [fcl.CollisionObject(_bvh(m), fcl.Transform())
+                  for m in (models.fs_right, models.fs_left)]
     nq = len(pose.psi)
     c3 = np.empty((nq, 2))
     fcl_depth = np.zeros((nq, 2))
@@ -289,6 +350,12 @@ def _pairs_local(models, pose, progress):
     for k in range(nq):
         T = _transform(pose.psi[k], pose.o2[0, k], pose.o2[1, k], 0.0)
         tf = fcl.Transform(T[:3, :3], T[:3, 3])
+        if per_pose:
+            outlines = _side_outlines(engine, float(phi[k]), models.tol)
+            halves = [fcl.CollisionObject(_lateral_bvh(xy, models.face_width), tf)
+                      for xy in outlines]
+        else:
+            outlines = fixed
         for j, obj in enumerate(halves):
             obj.setTransform(tf)
             # fcl's BVH distance is exact for clear meshes and 0 for meshes in collision
@@ -301,12 +368,12 @@ def _pairs_local(models, pose, progress):
                                                              enable_contact=True), res):
                 collide[k, j] = True
                 fcl_depth[k, j] = max((c.penetration_depth for c in res.contacts), default=0.0)
-                hits.append((k, j, T))
+                hits.append((k, j, T, outlines[j]))
         if progress and (k + 1) % 500 == 0:
             progress(f"  3D check: {k + 1}/{nq} tooth placements")
     if hits:
         depth = _vertex_depths_2d(models, hits)
-        for (k, j, _), dep in zip(hits, depth):
+        for (k, j, _, _), dep in zip(hits, depth):
             c3[k, j] = -dep
     return c3, collide, fcl_depth
 
@@ -315,7 +382,8 @@ def _vertex_depths_2d(models, hits) -> np.ndarray:
     """Per colliding placement: the deepest vertex of the placed half-tooth inside the ring
     piece (>= 0), mm. Both are prisms along z and the depths are far below half the prism
     height, so the signed distance of a vertex at mid-height is its signed 2D distance to the
-    piece's outline: the same number :func:`_vertex_depth` gets from trimesh."""
+    piece's outline (what :func:`_vertex_depth` gets from trimesh, which misses it by a few
+    nanometres on the long thin side triangles)."""
     import shapely
 
     poly = shapely.Polygon(models.cs_local_outline)
@@ -323,14 +391,11 @@ def _vertex_depths_2d(models, hits) -> np.ndarray:
     shapely.prepare(poly)
     shapely.prepare(ring)
     out = np.zeros(len(hits))
-    for n, (k, j, T) in enumerate(hits):
-        mesh = (models.fs_right, models.fs_left)[j]
-        v = mesh.vertices[np.isclose(mesh.vertices[:, 2], 0.0)]
-        xy = v[:, :2] @ T[:2, :2].T + T[:2, 3]
+    for n, (k, j, T, xy0) in enumerate(hits):
+        xy = xy0 @ T[:2, :2].T + T[:2, 3]
         inside = shapely.contains_xy(poly, xy[:, 0], xy[:, 1])
         if inside.any():
-            pts = shapely.points(xy[inside])
-            out[n] = float(shapely.distance(pts, ring).max())
+            out[n] = float(shapely.distance(shapely.points(xy[inside]), ring).max())
     return out
 
 
