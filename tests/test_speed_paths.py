@@ -59,14 +59,16 @@ def test_3d_piece_method_equals_the_whole_ring(request, name):
     assert fast["pairs"] == ref["pairs"] >= 15
     hit = fast["collide_3d"]
     np.testing.assert_array_equal(hit, ref["collide_3d"])
-    # clear pairs: the same fcl distances
+    # clear pairs: the same fcl distances (where the engine models the rim per pose, the fast
+    # path chords the flank to the root point and the rim beyond it apart: nanometres)
+    same = 1e-12 if not hasattr(eng, "rim") else fast["band"] / 4
     np.testing.assert_allclose(fast["clearance_3d"][~hit], ref["clearance_3d"][~hit], rtol=0,
-                               atol=1e-12)
+                               atol=same)
     # colliding pairs: the deepest FS vertex inside the ring piece, by brute force over the
     # outline's segments; trimesh's signed distance (the reference) misses it by a few nm on
     # the long thin side triangles, well inside the chord band
     brute = _brute_depths(eng, models, fast)
-    np.testing.assert_allclose(-fast["clearance_3d"][hit], brute[hit], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(-fast["clearance_3d"][hit], brute[hit], rtol=0, atol=same)
     assert np.abs(fast["clearance_3d"] - ref["clearance_3d"]).max() <= fast["band"] / 4
     assert fast["unexplained"] == ref["unexplained"] == 0
     assert len(fast["disagreements"]) == len(ref["disagreements"])

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gearcad.checks.clearance import ClearanceEngine, fs_right_side, tooth_phi, wg_angles
-from gearcad.core.geometry2d import chain_points
+from gearcad.core.geometry2d import Arc, chain_points
 
 DEFAULT_TOL = 2e-5   # mm: 0.02 um chord sagitta; 2D/3D agreement band 2 tol = 0.04 um
 
@@ -74,6 +74,52 @@ def _side_outlines(engine: ClearanceEngine, phi: float, tol: float):
     right = half_tooth_outline(engine.side_at(phi), tol)
     left = half_tooth_outline(engine.side_at(-phi), tol)[::-1] * [-1.0, 1.0]
     return right, left
+
+
+def _rim_parts(engine: ClearanceEngine, phi: np.ndarray, tol: float, rim: float = 0.1):
+    """The half-tooth split in two for the per-placement rim: the fixed part A (half tip line,
+    flank down to the root point D, closed straight down from D to ``rim`` below the root)
+    and, per placement, the part B beyond D: the concave arc continued to the joint E, the rim
+    arc to M, closed down to 20 um below the lowest rim point and back under D. Together they
+    cover the half-tooth of :func:`half_tooth_outline` down to 20 um below the rim (deeper,
+    anything from outside has crossed B first), so the distance to it is the smaller of the
+    two distances and it collides where either does. Every B has the same number of chords
+    (the most any placement needs for ``tol``). Returns (A_right, B_right (n, k, 2), A_left,
+    B_left); the left half at ``phi`` is the mirror image of the right half at ``-phi``."""
+    prof = engine.profile
+    side = fs_right_side(prof)[:-1]                  # half tip line, convex, BC, concave to D
+    D = np.asarray(prof.D, float)
+    y0 = D[1] - rim
+    a_right = np.vstack([chain_points(side, tol), [D, [D[0], y0], [0.0, y0]]])
+    mirror = np.array([-1.0, 1.0])
+    ox, oy = prof.Of
+    rf = prof.tooth.rho_f
+    out = []
+    for sign in (1.0, -1.0):
+        r = engine.rim(engine.reduce(sign * np.asarray(phi, float)))
+        E, M, cy, R = r.joint, r.end, np.asarray(r.center_y), np.asarray(r.radius)
+        # chords: concave arc D -> E (a few micrometres) and rim arc E -> M, sagitta <= tol
+        t_d = math.atan2(oy - D[1], ox - D[0])
+        t_e = np.arctan2(oy - E[:, 1], ox - E[:, 0])
+        n_c = max(1, int(np.ceil(np.sqrt(np.max(rf * np.abs(t_e - t_d) ** 2 / 8) / tol))))
+        a_e = np.arctan2(E[:, 0], E[:, 1] - cy)
+        a_m = np.arctan2(M[:, 0], M[:, 1] - cy)
+        n_r = max(1, int(np.ceil(np.sqrt(np.max(R * (a_m - a_e) ** 2 / 8) / tol))))
+        u = np.linspace(0.0, 1.0, n_c + 1)[None, :]
+        tc = t_d + (t_e[:, None] - t_d) * u
+        conc = np.stack([ox - rf * np.cos(tc), oy - rf * np.sin(tc)], -1)      # D .. E
+        v = np.linspace(0.0, 1.0, n_r + 1)[None, 1:]
+        ar = a_e[:, None] + (a_m - a_e)[:, None] * v
+        rim_pts = np.stack([R[:, None] * np.sin(ar), cy[:, None] + R[:, None] * np.cos(ar)],
+                           -1)                                                  # .. M
+        conc[:, 0] = D                                 # the shared vertex, exactly
+        rim_pts[:, -1] = M
+        yb = (np.minimum(M[:, 1], E[:, 1]) - 0.02)[:, None]
+        close = np.stack([np.column_stack([M[:, 0], yb[:, 0]]),
+                          np.column_stack([np.full(len(M), D[0]), yb[:, 0]])], 1)
+        b = np.concatenate([conc, rim_pts, close], axis=1)
+        out.append(b if sign > 0 else b[:, ::-1] * mirror)
+    return a_right, out[0], a_right[::-1] * mirror, out[1]
 
 
 def cs_ring_outline(cs, tol: float) -> np.ndarray:
@@ -330,45 +376,54 @@ def _lateral_bvh(xy: np.ndarray, height: float):
 
 
 def _pairs_local(engine, models, pose, progress, phi):
-    """Each placed half-tooth against the ring piece in the frame of its own space. Where the
-    engine models the rim between the teeth per pose, each placement meshes its own outline
-    (the lateral faces only); otherwise the two half-tooth prisms are built once."""
+    """Each placed half-tooth against the ring piece in the frame of its own space, the fcl
+    objects built once. Where the engine models the rim between the teeth per pose, the
+    part of the half-tooth beyond the root point D (:func:`_rim_parts`: a dozen chords that
+    change with every placement) is tested beside the fixed part by the same chord geometry in
+    the plane (GEOS: for two prisms of equal height the distance and the crossing of their
+    lateral faces), all placements at once."""
     import fcl
 
     cs_obj = fcl.CollisionObject(_bvh(models.cs_local), fcl.Transform())
-    per_pose = hasattr(engine, "side_at")
-    fixed = (models.fs_right_xy, models.fs_left_xy)
-    if not per_pose:
-        halves = [fcl.CollisionObject(_bvh(m), fcl.Transform())
-                  for m in (models.fs_right, models.fs_left)]
+    per_pose = hasattr(engine, "rim")
     nq = len(pose.psi)
+    if per_pose:
+        a_r, b_r, a_l, b_l = _rim_parts(engine, phi, models.tol)
+        fixed = [fcl.CollisionObject(_lateral_bvh(xy, models.face_width), fcl.Transform())
+                 for xy in (a_r, a_l)]
+        fixed_xy = (a_r, a_l)
+        b_dist, b_hit = _rim_part_clearance(models, pose, (b_r, b_l))
+    else:
+        fixed = [fcl.CollisionObject(_bvh(m), fcl.Transform())
+                 for m in (models.fs_right, models.fs_left)]
+        fixed_xy = (models.fs_right_xy, models.fs_left_xy)
+        b_dist, b_hit = np.full((nq, 2), np.inf), np.zeros((nq, 2), bool)
     c3 = np.empty((nq, 2))
     fcl_depth = np.zeros((nq, 2))
     collide = np.zeros((nq, 2), bool)
     hits = []
     request = fcl.DistanceRequest(enable_signed_distance=True)
+    creq = fcl.CollisionRequest(num_max_contacts=100000, enable_contact=True)
     for k in range(nq):
         T = _transform(pose.psi[k], pose.o2[0, k], pose.o2[1, k], 0.0)
         tf = fcl.Transform(T[:3, :3], T[:3, 3])
-        if per_pose:
-            outlines = _side_outlines(engine, float(phi[k]), models.tol)
-            halves = [fcl.CollisionObject(_lateral_bvh(xy, models.face_width), tf)
-                      for xy in outlines]
-        else:
-            outlines = fixed
-        for j, obj in enumerate(halves):
+        for j, obj in enumerate(fixed):
             obj.setTransform(tf)
             # fcl's BVH distance is exact for clear meshes and 0 for meshes in collision
-            dist = fcl.distance(obj, cs_obj, request, fcl.DistanceResult())
+            dist = min(fcl.distance(obj, cs_obj, request, fcl.DistanceResult()), b_dist[k, j])
             c3[k, j] = dist
             if dist > 0:
                 continue
             res = fcl.CollisionResult()
-            if fcl.collide(obj, cs_obj, fcl.CollisionRequest(num_max_contacts=100000,
-                                                             enable_contact=True), res):
+            if fcl.collide(obj, cs_obj, creq, res):
                 collide[k, j] = True
                 fcl_depth[k, j] = max((c.penetration_depth for c in res.contacts), default=0.0)
-                hits.append((k, j, T, outlines[j]))
+            if b_hit[k, j]:
+                collide[k, j] = True
+            if collide[k, j]:
+                pts = fixed_xy[j] if not per_pose else np.vstack([fixed_xy[j],
+                                                                  (b_r, b_l)[j][k]])
+                hits.append((k, j, T, pts))
         if progress and (k + 1) % 500 == 0:
             progress(f"  3D check: {k + 1}/{nq} tooth placements")
     if hits:
@@ -376,6 +431,27 @@ def _pairs_local(engine, models, pose, progress, phi):
         for (k, j, _, _), dep in zip(hits, depth):
             c3[k, j] = -dep
     return c3, collide, fcl_depth
+
+
+def _rim_part_clearance(models, pose, parts):
+    """Distance (mm, 0 when crossing) and crossing of each placed part B against the ring
+    piece, per placement and flank, by GEOS over all placements at once."""
+    import shapely
+
+    poly = shapely.Polygon(models.cs_local_outline)
+    ring = poly.exterior
+    shapely.prepare(poly)
+    c, s = np.cos(pose.psi), np.sin(pose.psi)
+    nq = len(pose.psi)
+    dist = np.empty((nq, 2))
+    hit = np.zeros((nq, 2), bool)
+    for j, b in enumerate(parts):
+        x = c[:, None] * b[..., 0] + s[:, None] * b[..., 1] + pose.o2[0][:, None]
+        y = -s[:, None] * b[..., 0] + c[:, None] * b[..., 1] + pose.o2[1][:, None]
+        polys = shapely.polygons(np.stack([x, y], -1))
+        hit[:, j] = shapely.intersects(poly, polys)
+        dist[:, j] = np.where(hit[:, j], 0.0, shapely.distance(polys, ring))
+    return dist, hit
 
 
 def _vertex_depths_2d(models, hits) -> np.ndarray:
