@@ -70,14 +70,19 @@ def median_time(fn, repeat: int) -> tuple[float, object]:
     return statistics.median(times), out
 
 
-def run_process(cmd, env=None, cwd=None) -> float:
+def run_process(cmd, env=None, cwd=None) -> tuple[float, float]:
+    """(wall seconds, CPU seconds of the process and its children, user + system)."""
+    import resource
+
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     p = subprocess.run(cmd, env=env, cwd=cwd, stdout=subprocess.DEVNULL,
                        stderr=subprocess.PIPE, text=True)
     dt = time.perf_counter() - t
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     if p.returncode != 0:
         raise SystemExit(f"{' '.join(map(str, cmd))}: exit {p.returncode}\n{p.stderr[-2000:]}")
-    return dt
+    return dt, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
 def tree_env(tree: Path) -> dict:
@@ -254,6 +259,7 @@ def processes(design, repeat: int, before: Path | None) -> dict:
     m = design.module
     py = sys.executable
     times: dict[str, list[float]] = {}
+    cpu: dict[str, list[float]] = {}
     have_pg = subprocess.run([py, "-c", "import py_gearworks"],
                              capture_output=True).returncode == 0
     with tempfile.TemporaryDirectory() as tmp:
@@ -272,9 +278,11 @@ def processes(design, repeat: int, before: Path | None) -> dict:
                  "--out", str(tmp / "before")], tree_env(before))
         for _ in range(repeat):
             for name, (cmd, env) in jobs.items():
-                times.setdefault(name, []).append(run_process(cmd, env))
+                wall, c = run_process(cmd, env)
+                times.setdefault(name, []).append(wall)
+                cpu.setdefault(name, []).append(c)
     return {k: statistics.median(v) for k, v in times.items()} | {
-        "_samples": {k: v for k, v in times.items()}, "_have_pg": have_pg}
+        "_samples": times, "_cpu": cpu, "_have_pg": have_pg}
 
 
 def cold_analysis(repeat: int) -> dict:
@@ -296,6 +304,56 @@ def cold_analysis(repeat: int) -> dict:
     return med
 
 
+def _cold_and_processes(design, repeat: int, args, result: dict) -> None:
+    cold = cold_analysis(max(repeat, 3))
+    p = cold["parts_s"]
+    print(f"\ncold analysis (fresh process, median): analysis {cold['analysis_s'] * 1e3:.0f} ms "
+          f"(roots {p['roots'] * 1e3:.0f} ms, contact test {p['contact'] * 1e3:.0f} ms, fits "
+          f"{p['flank'] * 1e3:.0f} ms); imports {cold['import_s'] * 1e3:.0f} ms; whole process "
+          f"{cold['process_s'] * 1e3:.0f} ms")
+    result["cold_analysis"] = cold
+
+    if not args.quick:
+        pr = processes(design, repeat, args.before)
+        print(f"\nwhole processes (interleaved, {repeat} each; s): wall median, wall min, "
+              f"CPU median (user + system, with children)")
+        for k, v in pr.items():
+            if not k.startswith("_"):
+                print(f"  {k:58s} {v:7.2f} {min(pr['_samples'][k]):7.2f} "
+                      f"{statistics.median(pr['_cpu'][k]):7.2f}")
+        base = next((v for k, v in pr.items() if k.startswith("py_gearworks")), None)
+        if base:
+            print(f"  ratio gearcad run / py_gearworks:           {pr['gearcad run'] / base:5.2f}"
+                  f"  (aim <= 2.0)")
+            print(f"  ratio gearcad build --formats step / py_gw: "
+                  f"{pr['gearcad build --formats step'] / base:5.2f}  (aim <= 1.0)")
+        if base:
+            mins = {k: min(v) for k, v in pr["_samples"].items()}
+            b_min = next(v for k, v in mins.items() if k.startswith("py_gearworks"))
+            print(f"  ratios of the fastest runs (least disturbed): run "
+                  f"{mins['gearcad run'] / b_min:5.2f}, build --formats step "
+                  f"{mins['gearcad build --formats step'] / b_min:5.2f}")
+            cm = {k: statistics.median(v) for k, v in pr["_cpu"].items()}
+            b_cpu = next(v for k, v in cm.items() if k.startswith("py_gearworks"))
+            print(f"  ratios of the CPU seconds: run {cm['gearcad run'] / b_cpu:5.2f}, build "
+                  f"--formats step {cm['gearcad build --formats step'] / b_cpu:5.2f}")
+        before = pr.get("gearcad run (before: --before checkout)")
+        if before:
+            c = {k: statistics.median(v) for k, v in pr["_cpu"].items()}
+            print(f"  ratio gearcad run now / before:             {pr['gearcad run'] / before:5.2f}"
+                  f" wall, {c['gearcad run'] / c['gearcad run (before: --before checkout)']:5.2f}"
+                  f" CPU")
+        result["processes"] = pr
+
+
+def _processes_only(design, repeat: int, args) -> int:
+    result: dict = {}
+    _cold_and_processes(design, repeat, args, result)
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=2, default=str))
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
@@ -304,6 +362,8 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true",
                     help="one repeat, no whole-ring 3D reference, no whole processes")
     ap.add_argument("--json", type=Path, default=None, help="write the numbers as JSON")
+    ap.add_argument("--processes-only", action="store_true",
+                    help="only the whole processes and the cold analysis")
     args = ap.parse_args(argv)
     repeat = 1 if args.quick else args.repeat
 
@@ -314,6 +374,8 @@ def main(argv=None) -> int:
     analysis = analyze(design)
     result: dict = {}
 
+    if args.processes_only:
+        return _processes_only(design, repeat, args)
     rows, parts, old_parts = stage_table(design, analysis, repeat, not args.quick)
     print(f"\nstages of the main job, reference design (median of {repeat}; s)")
     print(f"{'stage':58s} {'now':>8s} {'before':>8s} {'ratio':>6s}")
@@ -339,30 +401,7 @@ def main(argv=None) -> int:
         print(f"  {r['part']}: now    {r['entities_now']}")
     result["step"] = steps
 
-    cold = cold_analysis(max(repeat, 3))
-    p = cold["parts_s"]
-    print(f"\ncold analysis (fresh process, median): analysis {cold['analysis_s'] * 1e3:.0f} ms "
-          f"(roots {p['roots'] * 1e3:.0f} ms, contact test {p['contact'] * 1e3:.0f} ms, fits "
-          f"{p['flank'] * 1e3:.0f} ms); imports {cold['import_s'] * 1e3:.0f} ms; whole process "
-          f"{cold['process_s'] * 1e3:.0f} ms")
-    result["cold_analysis"] = cold
-
-    if not args.quick:
-        pr = processes(design, repeat, args.before)
-        print(f"\nwhole processes (median of {repeat}, interleaved; s)")
-        for k, v in pr.items():
-            if not k.startswith("_"):
-                print(f"  {k:58s} {v:7.2f}")
-        base = next((v for k, v in pr.items() if k.startswith("py_gearworks")), None)
-        if base:
-            print(f"  ratio gearcad run / py_gearworks:           {pr['gearcad run'] / base:5.2f}"
-                  f"  (aim <= 2.0)")
-            print(f"  ratio gearcad build --formats step / py_gw: "
-                  f"{pr['gearcad build --formats step'] / base:5.2f}  (aim <= 1.0)")
-        before = pr.get("gearcad run (before: --before checkout)")
-        if before:
-            print(f"  ratio gearcad run now / before:             {pr['gearcad run'] / before:5.2f}")
-        result["processes"] = pr
+    _cold_and_processes(design, repeat, args, result)
     if args.json:
         args.json.write_text(json.dumps(result, indent=2, default=str))
     return 0
