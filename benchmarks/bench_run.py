@@ -264,21 +264,23 @@ def processes(design, repeat: int, before: Path | None) -> dict:
                              capture_output=True).returncode == 0
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
+        # each in its own tree as the working directory: ``python -m`` puts it first on the path
         jobs = {"gearcad run": ([py, "-m", "gearcad", "run", str(REFERENCE), "--out",
-                                 str(tmp / "run")], tree_env(ROOT)),
+                                 str(tmp / "run")], ROOT),
                 "gearcad build --formats step": ([py, "-m", "gearcad", "build", str(REFERENCE),
                                                   "--out", str(tmp / "build"), "--formats",
-                                                  "step"], tree_env(ROOT))}
+                                                  "step"], ROOT)}
         if have_pg:
             jobs["py_gearworks SpurGear(160) + SpurRingGear(162) to STEP"] = (
-                [py, "-c", PY_GEARWORKS, str(m), str(b), str(tmp)], tree_env(ROOT))
+                [py, "-c", PY_GEARWORKS, str(m), str(b), str(tmp)], tmp)
         if before is not None:
             jobs["gearcad run (before: --before checkout)"] = (
                 [py, "-m", "gearcad", "run", str(before / "templates" / REFERENCE.name),
-                 "--out", str(tmp / "before")], tree_env(before))
+                 "--out", str(tmp / "before")], before)
         for _ in range(repeat):
-            for name, (cmd, env) in jobs.items():
-                wall, c = run_process(cmd, env)
+            for name, (cmd, tree) in jobs.items():
+                env = tree_env(tree if tree != tmp else ROOT)
+                wall, c = run_process(cmd, env, cwd=tree)
                 times.setdefault(name, []).append(wall)
                 cpu.setdefault(name, []).append(c)
     return {k: statistics.median(v) for k, v in times.items()} | {
@@ -290,7 +292,7 @@ def cold_analysis(repeat: int) -> dict:
     for _ in range(repeat):
         t = time.perf_counter()
         p = subprocess.run([sys.executable, "-c", COLD, str(REFERENCE)], capture_output=True,
-                           text=True, env=tree_env(ROOT))
+                           text=True, env=tree_env(ROOT), cwd=ROOT)
         wall = time.perf_counter() - t
         if p.returncode != 0:
             raise SystemExit(p.stderr[-2000:])
