@@ -11,13 +11,12 @@ from __future__ import annotations
 import math
 import os
 import shutil
-import tempfile
 import time
 import tomllib
 from dataclasses import asdict
 from pathlib import Path
 
-from gearcad.core.outputs import write_json
+from gearcad.core.outputs import temp_dir, write_json
 from gearcad.core.errors import BuildError, DesignError
 
 FORMATS = ("step", "stl", "dxf")
@@ -148,8 +147,7 @@ def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
     timings["solids"] = t_solids
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.build.", suffix=".tmp",
-                                dir=out_dir.parent))
+    tmp = temp_dir(out_dir, "build")
     written: dict[str, Path] = {}
     try:
         if "step" in formats:
