@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 from gearcad.checks.pipeline import check_all
+from gearcad.cli import count, number, positive
+from gearcad.core import outputs
 from gearcad.core.design import load_design
 from gearcad.core.errors import DesignError
 
@@ -14,26 +15,26 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("template", help="TOML design template")
     p.add_argument("--out", default="out", metavar="DIR",
                    help="output root; writes DIR/<name>/check/")
-    p.add_argument("--angles", type=int, default=None, metavar="N",
+    p.add_argument("--angles", type=count(3, 100000), default=None, metavar="N",
                    help="WG angles over one lobe period in the 2D sweep (template [check] "
                         "angles, else 181)")
     p.add_argument("--cs-principle", choices=("exact", "approximate"), default="exact",
                    help="principle the CS is designed with (the FS always moves exactly)")
-    p.add_argument("--samples", type=int, default=1001, metavar="N",
+    p.add_argument("--samples", type=count(11, 200000), default=1001, metavar="N",
                    help="profile samples of the analysis")
-    p.add_argument("--tessellation", type=float, default=None, metavar="MM",
+    p.add_argument("--tessellation", type=number(0.0, 0.01, lo_open=True), default=None, metavar="MM",
                    help="chord sagitta of the 3D meshes, mm (else 2e-5 = 0.02 um)")
-    p.add_argument("--angles-3d", type=int, default=None, metavar="N",
+    p.add_argument("--angles-3d", type=count(1, 10000), default=None, metavar="N",
                    help="WG angles of the 3D check (else 37)")
     p.add_argument("--no-3d", action="store_true", help="skip the 3D trimesh/FCL check")
-    p.add_argument("--contact-tol", type=float, default=None, metavar="MM",
+    p.add_argument("--contact-tol", type=positive, default=None, metavar="MM",
                    help="clearance counted as contact, mm (else 0.001)")
-    p.add_argument("--backlash-teeth", type=int, default=None, metavar="N",
+    p.add_argument("--backlash-teeth", type=count(1), default=None, metavar="N",
                    help="teeth from the major axis in the backlash table (else 10)")
-    p.add_argument("--coning", type=float, nargs=3, default=None,
+    p.add_argument("--coning", type=number(0.0, 2.0, lo_open=True), nargs=3, default=None,
                    metavar=("FRONT", "MIDDLE", "REAR"),
                    help="w0 factors of the coning sections (else the linear cup model)")
-    p.add_argument("--cup-length", type=float, default=None, metavar="MM",
+    p.add_argument("--cup-length", type=positive, default=None, metavar="MM",
                    help="cup length for the linear coning model, mm (else the FS length)")
     p.add_argument("--no-coning", action="store_true", help="skip the coning sections")
 
@@ -42,10 +43,11 @@ def run(args) -> int:
     design = load_design(args.template)
     if args.samples < 11:
         raise DesignError(f"--samples = {args.samples}: must be at least 11")
-    check_all(design, Path(args.out) / design.name, angles=args.angles,
-              cs_principle=args.cs_principle, run_3d=not args.no_3d,
-              tessellation=args.tessellation, angles_3d=args.angles_3d,
-              contact_tol=args.contact_tol, backlash_teeth=args.backlash_teeth,
-              coning=False if args.no_coning else (tuple(args.coning) if args.coning else None),
-              cup_length=args.cup_length, samples=args.samples)
+    with outputs.design_output(args.out, design.name) as out_dir:
+        check_all(design, out_dir, angles=args.angles,
+                  cs_principle=args.cs_principle, run_3d=not args.no_3d,
+                  tessellation=args.tessellation, angles_3d=args.angles_3d,
+                  contact_tol=args.contact_tol, backlash_teeth=args.backlash_teeth,
+                  coning=False if args.no_coning else (tuple(args.coning) if args.coning else None),
+                  cup_length=args.cup_length, samples=args.samples)
     return 0

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 from gearcad.api import STEPS
 from gearcad.api import run as run_job
+from gearcad.cli import count
 from gearcad.core import outputs
 from gearcad.core.design import load_design
 
@@ -29,11 +29,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--principle", choices=("exact", "approximate"), default="exact",
                    help="principle of the CS design (the checks always move the FS exactly)")
-    p.add_argument("--samples", type=int, default=1001, metavar="N",
+    p.add_argument("--samples", type=count(11, 200000), default=1001, metavar="N",
                    help="profile samples along the arc length s")
     p.add_argument("--formats", default="step,stl,dxf",
                    help="solid export formats, comma-separated subset of step,stl,dxf")
-    p.add_argument("--angles", type=int, default=181, metavar="N",
+    p.add_argument("--angles", type=count(3, 100000), default=181, metavar="N",
                    help="WG angles per lobe in the 2D sweep")
     p.add_argument("--no-3d", action="store_true", help="skip the 3D trimesh/FCL check")
     p.add_argument("--skip-build", action="store_true", help="no solids")
@@ -48,12 +48,12 @@ def steps_from_args(args) -> tuple[str, ...]:
 def run(args) -> int:
     t0 = time.perf_counter()
     design = load_design(args.template, derive_offsets=True if args.derive_offsets else None)
-    out_dir = Path(args.out) / design.name
     formats = tuple(f.strip() for f in args.formats.split(",") if f.strip())
-    result = run_job(design, out_dir, args.principle, args.samples, formats, args.angles,
-                      not args.no_3d, steps_from_args(args),
-                      progress=lambda m: print(m, flush=True))
-    result["seconds"] = round(time.perf_counter() - t0, 2)
-    outputs.write_json(out_dir / "result.json", result)
+    with outputs.design_output(args.out, design.name) as out_dir:
+        result = run_job(design, out_dir, args.principle, args.samples, formats, args.angles,
+                         not args.no_3d, steps_from_args(args),
+                         progress=lambda m: print(m, flush=True))
+        result["seconds"] = round(time.perf_counter() - t0, 2)
+        outputs.write_json(out_dir / "result.json", result)
     print(f"done in {time.perf_counter() - t0:.1f} s: {out_dir}")
     return 0
