@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from gearcad.core.design import Design, design_from_dict, read_toml
+from gearcad.core.design import Design, check_name, design_from_dict, read_toml
 from gearcad.core.errors import DesignError
 
 TOOTH_LENGTHS = ("ha", "h", "ds", "rho_a", "rho_f", "la", "Xa", "lf", "Xf", "hl")
@@ -107,8 +107,7 @@ def load_family(path: str | Path) -> Family:
             raise DesignError(f"member {i + 1}: missing name")
         if name in seen:
             raise DesignError(f"member {name!r}: the name is used twice")
-        if "/" in name or name.startswith("."):
-            raise DesignError(f"member {name!r}: a name may not contain '/' or start with '.'")
+        check_name(name, f"member {i + 1} name")
         seen.add(name)
         full = expand_member(base, mem, scale)
         try:
