@@ -80,9 +80,9 @@ def test_html_opens_and_names_every_figure(report):
 
 @pytest.mark.parametrize("argv, needle", [
     (["check", "no-such-template.toml"], "no such file"),
-    (["check", "{ref}", "--angles", "1"], "check.angles"),
-    (["check", "{ref}", "--tessellation", "-1"], "check.tessellation"),
-    (["check", "{ref}", "--coning", "1.0", "1.0", "0"], "check.coning"),
+    (["check", "{ref}", "--angles", "1"], "--angles"),
+    (["check", "{ref}", "--tessellation", "-1"], "--tessellation"),
+    (["check", "{ref}", "--coning", "1.0", "1.0", "0"], "--coning"),
 ])
 def test_bad_input_is_one_line_exit_2(argv, needle, reference_path, tmp_path, capsys):
     argv = [a.replace("{ref}", str(reference_path)) for a in argv] + ["--out", str(tmp_path)]
