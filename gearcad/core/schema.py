@@ -43,6 +43,10 @@ def at_least(lo):
     return lambda v: None if v >= lo else f"must be >= {lo}"
 
 
+def between(lo, hi):
+    return lambda v: None if lo <= v <= hi else f"must lie in [{lo}, {hi}]"
+
+
 def in_open(lo, hi):
     return lambda v: None if lo < v < hi else f"must lie in ({lo}, {hi})"
 
@@ -55,8 +59,8 @@ DESIGN_SECTIONS: dict[str, dict[str, Key]] = {
     "": {"name": Key(str, doc="design name; output folder out/<name>/")},
     "gear": {
         "module": Key(float, check=positive, doc="module m, mm"),
-        "z_flexspline": Key(int, check=at_least(20), doc="FS tooth count z1"),
-        "z_circular_spline": Key(int, check=at_least(21), doc="CS tooth count z2 > z1"),
+        "z_flexspline": Key(int, check=between(20, 10000), doc="FS tooth count z1"),
+        "z_circular_spline": Key(int, check=between(21, 10100), doc="CS tooth count z2 > z1"),
     },
     "wave_generator": {
         "model": Key(str, check=one_of("cosine", "ellipse"), doc="deformation model"),
@@ -129,7 +133,7 @@ PART_SECTIONS: dict[str, dict[str, Key]] = {
                                      "diameter of the flange, default 1.2 d1"),
         "hub_thickness": Key(float, **_P, doc="axial thickness of hub/flange, mm "
                                               "(default 0.08 d1)"),
-        "bolt_count": Key(int, required=False, default=8, check=at_least(0),
+        "bolt_count": Key(int, required=False, default=8, check=between(0, 360),
                           doc="bolt holes in the hub/flange (0: none)"),
         "bolt_circle_diameter": Key(float, **_P,
                                     doc="mm (default: middle of the hub ring)"),
@@ -139,7 +143,7 @@ PART_SECTIONS: dict[str, dict[str, Key]] = {
     "circular_spline": {
         "face_width": Key(float, **_P, doc="axial width of the ring, mm (default: FS face width)"),
         "outer_diameter": Key(float, **_P, doc="mm (default 1.3 d2)"),
-        "bolt_count": Key(int, required=False, default=12, check=at_least(0),
+        "bolt_count": Key(int, required=False, default=12, check=between(0, 360),
                           doc="axial bolt holes through the ring (0: none)"),
         "bolt_circle_diameter": Key(float, **_P,
                                     doc="mm (default: middle between root circle and outer "
@@ -167,9 +171,9 @@ CHECK_DEFAULTS = {"angles": 181, "angles_3d": 37, "tessellation": 2e-5, "contact
                   "backlash_teeth": 10, "coning": True, "cup_length": None}
 
 CHECK_SECTION: dict[str, Key] = {
-    "angles": Key(int, required=False, default=None, check=at_least(3),
+    "angles": Key(int, required=False, default=None, check=between(3, 100000),
                   doc="WG angles over one lobe period in the 2D sweep (default 181)"),
-    "angles_3d": Key(int, required=False, default=None, check=at_least(1),
+    "angles_3d": Key(int, required=False, default=None, check=between(1, 10000),
                      doc="WG angles of the 3D mesh check (default 37)"),
     "tessellation": Key(float, required=False, default=None, check=positive,
                         doc="chord sagitta of the 3D meshes, mm (default 2e-5)"),
