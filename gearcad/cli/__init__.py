@@ -5,14 +5,18 @@ Each command lives in a module of its own in this package, with ``add_arguments(
 trimesh, matplotlib) are imported only by the command that needs them.
 
 Exit status: 0 success, 2 bad input or a failed solve or build (one line on stderr naming the
-key, flag or file), 130 interrupted.
+key, flag or file), 130 interrupted (SIGINT, Ctrl-C), 143 terminated (SIGTERM). An interrupted or
+terminated command leaves its output root as it was (:mod:`gearcad.core.outputs`).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import math
+import signal
 import sys
+import threading
 
 from gearcad.core.errors import BuildError, DesignError, GearcadError, SolveError
 
@@ -35,7 +39,81 @@ OPTIONAL = {"build123d", "OCP", "ezdxf", "trimesh", "fcl", "manifold3d", "shapel
 
 EPILOG = ("Units: mm and rad inside; degrees only where a key or flag says so (_deg, --elev, "
           "--azim). Exit status: 0 done, 2 bad input or failed solve/build (one line on "
-          "stderr), 130 interrupted. Templates: see templates/ and docs/guide.md.")
+          "stderr), 130 interrupted, 143 terminated. Templates: see templates/ and "
+          "docs/guide.md.")
+
+#: the longest error line printed (a message quoting a hostile value stays readable)
+MAX_MESSAGE = 400
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived: unwound like Ctrl-C, so every writer cleans up, then exit 143."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a bad flag in one line (no usage block), exit 2."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {one_line(message)}\n")
+
+
+def one_line(text) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= MAX_MESSAGE else text[:MAX_MESSAGE - 3] + "..."
+
+
+# -- argparse types for numeric flags: a bad value is reported under the flag's own name
+# (``argument --angles: 1 is below the least allowed, 3``) before any work starts
+
+
+def count(lo: int, hi: int | None = None):
+    """An integer in [lo, hi] (hi None: no upper limit)."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text, 10)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"{v} is below the least allowed, {lo}")
+        if hi is not None and v > hi:
+            raise argparse.ArgumentTypeError(f"{v} is above the most allowed, {hi}")
+        return v
+
+    parse.__name__ = "integer"
+    return parse
+
+
+def number(lo: float | None = None, hi: float | None = None, lo_open: bool = False):
+    """A finite number in [lo, hi] ((lo, hi] with ``lo_open``; None: no limit)."""
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{text!r}: must be a finite number")
+        if lo is not None and (v <= lo if lo_open else v < lo):
+            raise argparse.ArgumentTypeError(f"{v:g}: must be {'>' if lo_open else '>='} {lo:g}")
+        if hi is not None and v > hi:
+            raise argparse.ArgumentTypeError(f"{v:g}: must be <= {hi:g}")
+        return v
+
+    parse.__name__ = "number"
+    return parse
+
+
+def positive(text: str) -> float:
+    """A finite number > 0."""
+    return number(0.0, lo_open=True)(text)
+
+
+positive.__name__ = "number"
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
 
 
 def version() -> str:
@@ -49,14 +127,14 @@ def version() -> str:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="gearcad", epilog=EPILOG,
         description="gearcad: harmonic drive gears with double-circular-arc teeth: exact "
                     "conjugate CS tooth, solids, meshing checks.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--version", action="version", version=f"gearcad {version()}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND",
-                           title="commands")
+                           title="commands", parser_class=_Parser)
     for name, (module, helptext) in COMMANDS.items():
         sp = sub.add_parser(name, help=helptext, description=helptext, epilog=EPILOG,
                             formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -84,15 +162,28 @@ def _write_status(exc: GearcadError) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:   # a bad flag (one line already printed), --help, --version
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     if getattr(args, "_missing_dep", None):
         print(f"gearcad {args.command}: needs the package {args._missing_dep!r}; "
               f"install with: pip install 'gearcad[all]'", file=sys.stderr)
         return 2
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main else None
+    try:
+        return _run(args)
+    finally:
+        if in_main:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args) -> int:
     try:
         return int(args._run(args) or 0)
     except GearcadError as exc:
-        print(f"gearcad: error: {exc}", file=sys.stderr)
+        print(f"gearcad: error: {one_line(exc)}", file=sys.stderr)
         _write_status(exc)
         return 2
     except ModuleNotFoundError as exc:
@@ -101,6 +192,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"gearcad {args.command}: needs the package {exc.name!r}; install with: "
               f"pip install 'gearcad[all]'", file=sys.stderr)
         return 2
+    except Terminated:
+        print("gearcad: terminated", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("gearcad: interrupted", file=sys.stderr)
         return 130

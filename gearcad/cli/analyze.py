@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 
+from gearcad.cli import count
 from gearcad.core import outputs
 from gearcad.core.analysis import analyze, theory_agreement
 from gearcad.core.design import load_design
-from gearcad.core.errors import GearcadError
 from gearcad.engineering.analysis_report import analysis_record, summary
 from gearcad.engineering.contact import contact_quantities
 
@@ -18,7 +18,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="exact (arc-length integration) or approximate (small deformation)")
     p.add_argument("--theory", choices=("envelope", "kinematic"), default="envelope",
                    help="form of the meshing equation")
-    p.add_argument("--samples", type=int, default=1001, help="profile samples along the arc length s (11 to 200000)")
+    p.add_argument("--samples", type=count(11, 200000), default=1001,
+                   help="profile samples along the arc length s (11 to 200000)")
     p.add_argument("--json", metavar="PATH", help="write the analysis as JSON")
     p.add_argument("--plot", metavar="PATH", help="write the profile/root-diagram PNG")
     p.add_argument("--derive-offsets", action="store_true",
@@ -27,8 +28,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args) -> int:
     design = load_design(args.template, derive_offsets=True if args.derive_offsets else None)
-    if args.samples < 11 or args.samples > 200000:
-        raise GearcadError(f"--samples = {args.samples}: must lie in [11, 200000]")
     a = analyze(design, args.principle, args.theory, args.samples)
     agreement = theory_agreement(a)
     cq = contact_quantities(a)

@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 import time
 from dataclasses import replace
-from pathlib import Path
 
+from gearcad.cli import count, positive
+from gearcad.core import outputs
 from gearcad.core.analysis import analyze
 from gearcad.core.design import load_design
-from gearcad.core.errors import DesignError
 from gearcad.solids.build import _formats, build_all
 
 
@@ -19,7 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="output root; files go to DIR/<name>/ (default: out)")
     p.add_argument("--formats", default="step,stl,dxf",
                    help="comma-separated subset of step,stl,dxf (design.json is always written)")
-    p.add_argument("--stl-tolerance", type=float, default=None, metavar="MM",
+    p.add_argument("--stl-tolerance", type=positive, default=None, metavar="MM",
                    help="STL chord error on the tooth flanks, mm (default 1e-5; the rest of "
                         "each part uses max(1e-3, this))")
     p.add_argument("--principle", choices=("exact", "approximate"), default="exact",
@@ -28,17 +28,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="derive lf and Xf so that the FS profile is exactly G1")
     p.add_argument("--exact-spline", action="store_true",
                    help="CS flanks as splines through the exact conjugate points")
-    p.add_argument("--samples", type=int, default=1001, help="flank samples of the analysis")
-
-
+    p.add_argument("--samples", type=count(11, 200000), default=1001,
+                   help="flank samples of the analysis (11 to 200000)")
 
 
 def run(args) -> int:
     t = time.perf_counter()
     formats = _formats(args.formats)
-    if args.stl_tolerance is not None and not args.stl_tolerance > 0:
-        raise DesignError(f"--stl-tolerance {args.stl_tolerance}: must be > 0")
     design = load_design(args.template, derive_offsets=True if args.derive_offsets else None)
+    outputs.design_path(outputs.resolve_root(args.out), design.name)   # before any work
     if args.exact_spline:
         parts = {k: dict(v) for k, v in design.parts.items()}
         parts.setdefault("circular_spline", {})["exact_spline"] = True
@@ -46,5 +44,6 @@ def run(args) -> int:
     analysis = analyze(design, principle=args.principle, samples=args.samples)
     print(f"analysis ({args.principle}): {time.perf_counter() - t:.2f} s; CS arc gap "
           f"{analysis.cs.gap * 1e3:.3f} um ({analysis.cs.gap_kind})")
-    build_all(design, analysis, Path(args.out) / design.name, formats, args.stl_tolerance)
+    with outputs.design_output(args.out, design.name) as out_dir:
+        build_all(design, analysis, out_dir, formats, args.stl_tolerance)
     return 0

@@ -5,6 +5,10 @@ from __future__ import annotations
 import argparse
 import os
 
+from gearcad.cli import count, positive
+from gearcad.core import outputs
+from gearcad.core.design import check_name
+from gearcad.family.members import load_family
 from gearcad.family.runner import run_family
 
 
@@ -12,17 +16,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("family", help="TOML family template ([family] + [[member]] tables)")
     p.add_argument("--out", default="out", metavar="DIR",
                    help="output root; writes DIR/<family>/")
-    p.add_argument("--jobs", type=int, default=max(1, (os.cpu_count() or 2)), metavar="N",
+    p.add_argument("--jobs", type=count(1, 1024), default=max(1, (os.cpu_count() or 2)),
+                   metavar="N",
                    help="members run at once (default: the number of cores)")
-    p.add_argument("--timeout", type=float, default=900.0, metavar="S",
+    p.add_argument("--timeout", type=positive, default=900.0, metavar="S",
                    help="seconds per member before it is stopped and tagged TIMEOUT")
     p.add_argument("--principle", choices=("exact", "approximate"), default="exact",
                    help="principle of the CS design of every member")
-    p.add_argument("--samples", type=int, default=1001, metavar="N",
+    p.add_argument("--samples", type=count(11, 200000), default=1001, metavar="N",
                    help="profile samples of each analysis")
     p.add_argument("--formats", default="step,stl,dxf",
                    help="solid export formats, comma-separated subset of step,stl,dxf")
-    p.add_argument("--angles", type=int, default=181, metavar="N",
+    p.add_argument("--angles", type=count(3, 100000), default=181, metavar="N",
                    help="WG angles per lobe in the 2D sweep")
     p.add_argument("--no-3d", action="store_true", help="skip the 3D trimesh/FCL check")
     p.add_argument("--skip-build", action="store_true", help="no solids")
@@ -30,4 +35,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    return run_family(args)
+    fam = load_family(args.family)
+    check_name(fam.name, "family.name")
+    outputs.design_path(outputs.resolve_root(args.out), fam.name)
+    with outputs.output_root(args.out):
+        return run_family(args)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 
+from gearcad.cli import count
 from gearcad.core import outputs
 from gearcad.core.design import load_design
 from gearcad.engineering.sensitivity import sensitivity
@@ -14,11 +15,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("template", help="TOML design template")
     p.add_argument("--principle", choices=("exact", "approximate"), default="exact",
                    help="principle of the conjugate analyses")
-    p.add_argument("--samples", type=int, default=401, metavar="N",
+    p.add_argument("--samples", type=count(11, 200000), default=401, metavar="N",
                    help="profile samples of each analysis")
-    p.add_argument("--monte-carlo", type=int, default=0, metavar="N",
+    p.add_argument("--monte-carlo", type=count(0, 1_000_000), default=0, metavar="N",
                    help="also draw N designs uniformly within the tolerances")
-    p.add_argument("--seed", type=int, default=1, help="seed of the Monte Carlo draws")
+    p.add_argument("--seed", type=count(0, 2**63 - 1), default=1,
+                   help="seed of the Monte Carlo draws")
     p.add_argument("--json", metavar="PATH", help="write the study as JSON")
     p.add_argument("--plot", metavar="PATH", help="tornado plot of the flank shifts (PNG)")
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -27,27 +28,39 @@ def _where(section: str, key: str) -> str:
     return f"{section}.{key}" if section else key
 
 
+def _shown(value: Any, limit: int = 60) -> str:
+    """``repr(value)``, cut to ``limit`` characters (a message stays one readable line)."""
+    text = repr(value)
+    if len(text) > limit:
+        text = text[:limit - 3] + "..."
+    return text.replace("\n", "\\n")
+
+
 def _coerce(section: str, key: str, spec: Key, value: Any) -> Any:
     where = _where(section, key)
     if spec.kind is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise DesignError(f"{where} = {value!r}: must be a number")
-        value = float(value)
+            raise DesignError(f"{where} = {_shown(value)}: must be a number")
+        try:
+            value = float(value)
+        except OverflowError:
+            raise DesignError(f"{where}: {len(str(value))}-digit integer, too large a number"
+                              ) from None
         if not math.isfinite(value):
-            raise DesignError(f"{where} = {value!r}: must be finite")
+            raise DesignError(f"{where} = {_shown(value)}: must be finite")
     elif spec.kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise DesignError(f"{where} = {value!r}: must be an integer")
+            raise DesignError(f"{where} = {_shown(value)}: must be an integer")
     elif spec.kind is bool:
         if not isinstance(value, bool):
-            raise DesignError(f"{where} = {value!r}: must be true or false")
+            raise DesignError(f"{where} = {_shown(value)}: must be true or false")
     elif spec.kind is str:
         if not isinstance(value, str) or not value:
-            raise DesignError(f"{where} = {value!r}: must be a non-empty string")
+            raise DesignError(f"{where} = {_shown(value)}: must be a non-empty string")
     if spec.check is not None:
         problem = spec.check(value)
         if problem:
-            raise DesignError(f"{where} = {value!r}: {problem}")
+            raise DesignError(f"{where} = {_shown(value)}: {problem}")
     return value
 
 
@@ -257,6 +270,7 @@ def _check_tooth(m: float, t: ToothParams, tol: float, derived: bool) -> dict:
 def design_from_dict(raw: dict[str, Any], source: str = "", derive_offsets: bool | None = None
                      ) -> Design:
     sec = parse_sections(raw)
+    check_name(sec[""]["name"])
     g, wg, th, cs = sec["gear"], sec["wave_generator"], sec["tooth"], sec["circular_spline"]
     m, z1, z2, n = g["module"], g["z_flexspline"], g["z_circular_spline"], wg["lobes"]
     if z2 <= z1:
@@ -301,15 +315,74 @@ def _template(raw: dict, derive_offsets: bool | None) -> dict:
     return t
 
 
+#: the largest template read, bytes (a design template is a few kB)
+MAX_TEMPLATE_BYTES = 1_000_000
+
+#: a design or family-member name: one path component, at most 100 characters
+NAME_RULE = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]{0,99}")
+NAME_LIMIT = ("one path component of letters, digits, '.', '_' and '-', not starting with '.', "
+              "at most 100 characters")
+
+
+def check_name(name: Any, where: str = "name") -> str:
+    """``name`` if it is a valid design or member name (it becomes a folder under the output
+    root), else a one-line :class:`DesignError` naming ``where``."""
+    if not isinstance(name, str) or not NAME_RULE.fullmatch(name):
+        shown = repr(name) if not isinstance(name, str) or len(name) <= 60 \
+            else repr(name[:57]) + "..."
+        raise DesignError(f"{where} = {shown}: a name must be {NAME_LIMIT}")
+    return name
+
+
 def read_toml(path: str | Path, what: str = "template") -> dict:
-    """Parse a TOML file; a missing file or bad TOML is a one-line DesignError."""
+    """Parse a TOML file. A missing, unreadable, empty, oversized, binary or non-UTF-8 file, a
+    folder, or bad TOML is a one-line DesignError naming the file."""
     p = Path(path)
-    if not p.is_file():
-        raise DesignError(f"{what} {str(p)!r}: no such file")
+    label = f"{what} {str(p)!r}"
     try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
+        if p.is_dir():
+            raise DesignError(f"{label}: is a folder, not a file")
+        if not p.exists():
+            raise DesignError(f"{label}: no such file")
+        if not p.is_file():
+            raise DesignError(f"{label}: not a regular file")
+        size = p.stat().st_size
+        if size > MAX_TEMPLATE_BYTES:
+            raise DesignError(f"{label}: {size} bytes, larger than the limit of "
+                              f"{MAX_TEMPLATE_BYTES} bytes for a template")
+        with open(p, "rb") as fh:
+            data = fh.read(MAX_TEMPLATE_BYTES + 1)
+    except OSError as exc:
+        raise DesignError(f"{label}: cannot be read ({exc.strerror or type(exc).__name__})"
+                          ) from None
+    if len(data) > MAX_TEMPLATE_BYTES:
+        raise DesignError(f"{label}: larger than the limit of {MAX_TEMPLATE_BYTES} bytes")
+    if not data.strip():
+        raise DesignError(f"{label}: the file is empty")
+    if data[:2] in (b"\xff\xfe", b"\xfe\xff") or data[:4] in (b"\xff\xfe\x00\x00",
+                                                            b"\x00\x00\xfe\xff"):
+        raise DesignError(f"{label}: UTF-16/UTF-32 text; save the template as UTF-8")
+    if b"\x00" in data:
+        raise DesignError(f"{label}: a binary file (NUL bytes), not a TOML template")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise DesignError(f"{label}: not UTF-8 text (byte 0x{data[exc.start]:02x} at line "
+                          f"{line}); save the template as UTF-8") from None
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise DesignError(f"{what} {p.name}: not valid TOML ({exc})") from None
+        raise DesignError(f"{label}: not valid TOML ({_one_line(exc)})") from None
+    except (ValueError, RecursionError) as exc:   # digits beyond int's limit, deep nesting
+        raise DesignError(f"{label}: not a usable TOML template ({_one_line(exc)})") from None
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 200 else text[:197] + "..."
 
 
 def load_design(path: str | Path, derive_offsets: bool | None = None) -> Design:

@@ -1,32 +1,132 @@
-"""Outputs are written under a temporary name and renamed when complete, so that a failure
-never leaves a half-written file or folder behind."""
+"""Where outputs go and how they are written.
+
+Every output is written under a temporary name and renamed when complete, so that a failure or
+an interrupt never leaves a half-written file or folder behind. A command that writes a design
+folder (``gearcad build``, ``check``, ``run``, ``family``) does it inside :func:`design_output`,
+the one place that resolves the folder, checks that it lies inside the output root the user
+chose (``--out``), holds a lock so that two runs of one design cannot mix their files, stages the
+whole folder and swaps it into place at the end. While it is active every writer of this module
+refuses a path outside that root.
+
+Temporary names: ``.<name>.<tag>gearcad-<pid>-<random>.tmp`` (files and folders) and
+``.<name>.gearcad.lock``. Only names of that form whose process no longer runs are removed by
+:func:`remove_stale` (what a SIGKILL left): nothing else in the output root is touched.
+"""
 
 from __future__ import annotations
 
+import errno
 import json
 import os
+import re
+import secrets
 import shutil
-import tempfile
+import signal
 from contextlib import contextmanager
 from pathlib import Path
 
+from gearcad.core.errors import DesignError
 
-@contextmanager
-def atomic_path(path: str | Path):
-    """Yield a temporary path beside ``path``; on success rename it onto ``path`` (with the
-    permissions an ordinary new file gets: mkstemp's are private)."""
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
+#: the output roots of the commands running in this process (innermost last)
+_ROOTS: list[Path] = []
+
+#: temporaries gearcad writes; group 1 is the writing process
+TEMP_NAME = re.compile(r"\..+\.gearcad-(\d+)-[a-z0-9_]+\.tmp")
+LOCK_SUFFIX = ".gearcad.lock"
+
+
+# ---------------------------------------------------------------------------------------------
+# the output root and the path check
+
+
+def resolve_root(out: str | Path) -> Path:
+    """The output root ``out``, resolved (symbolic links followed: the root is the user's
+    choice); one line if it exists and is not a folder."""
+    root = Path(out).expanduser().resolve()
+    if root.exists() and not root.is_dir():
+        raise DesignError(f"--out {str(out)!r}: exists and is not a folder")
+    return root
+
+
+def inside_root(path: str | Path, root: str | Path | None = None) -> Path:
+    """``path`` with its folder resolved; a :class:`DesignError` unless it lies inside ``root``
+    (default: the root of the command running, if any). The last component is not followed:
+    writers replace it by a rename, which replaces a symbolic link and never writes through it."""
+    p = Path(path)
+    resolved = p.parent.resolve() / p.name
+    base = root if root is not None else (_ROOTS[-1] if _ROOTS else None)
+    if base is None:
+        return resolved
+    base = Path(base).resolve()
+    if p.name in ("", ".", "..") or not resolved.is_relative_to(base):
+        raise DesignError(f"{str(p)!r}: resolves to {str(resolved)!r}, outside the output root "
+                          f"{str(base)!r}; refusing to write there")
+    return resolved
+
+
+def checked_output(path: str | Path) -> Path:
+    """The resolved output path (inside the active output root, if any); its folder is
+    created."""
+    p = inside_root(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    return p
+
+
+# ---------------------------------------------------------------------------------------------
+# temporaries
+
+
+def temp_name(target: Path, tag: str = "") -> Path:
+    """A fresh temporary name beside ``target`` that :func:`remove_stale` recognises."""
+    tag = f"{tag}." if tag else ""
+    return target.with_name(f".{target.name}.{tag}gearcad-{os.getpid()}-"
+                            f"{secrets.token_hex(4)}.tmp")
+
+
+def temp_dir(target: str | Path, tag: str = "") -> Path:
+    """Create and return an empty temporary folder beside ``target``."""
+    target = checked_output(target)
+    while True:
+        tmp = temp_name(target, tag)
+        try:
+            tmp.mkdir()
+            return tmp
+        except FileExistsError:  # pragma: no cover - 32 random bits collided
+            continue
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
     try:
-        yield Path(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's live process
+        return True
+    return True
+
+
+def remove_stale(folder: str | Path) -> list[Path]:
+    """Remove, in ``folder`` only, the temporaries gearcad wrote whose process has ended (a
+    SIGKILL leaves them); anything else is left alone. Returns what was removed."""
+    folder = Path(folder)
+    removed = []
+    try:
+        entries = list(os.scandir(folder))
+    except (FileNotFoundError, NotADirectoryError):
+        return removed
+    for e in entries:
+        m = TEMP_NAME.fullmatch(e.name)
+        if m is None or _alive(int(m.group(1))):
+            continue
+        path = Path(e.path)
+        if e.is_dir(follow_symlinks=False):
+            shutil.rmtree(path, ignore_errors=True)
+        else:
+            path.unlink(missing_ok=True)
+        removed.append(path)
+    return removed
 
 
 def _umask() -> int:
@@ -35,11 +135,28 @@ def _umask() -> int:
     return mask
 
 
-def checked_output(path: str | Path) -> Path:
-    """The resolved output path; its folder is created."""
-    p = Path(path).resolve()
-    p.parent.mkdir(parents=True, exist_ok=True)
-    return p
+# ---------------------------------------------------------------------------------------------
+# atomic files and folders
+
+
+@contextmanager
+def atomic_path(path: str | Path):
+    """Yield a temporary path beside ``path``; on success rename it onto ``path`` (with the
+    permissions an ordinary new file gets)."""
+    target = checked_output(path)
+    tmp = temp_name(target)
+    try:
+        yield tmp
+        if not tmp.exists():
+            raise FileNotFoundError(errno.ENOENT, "the writer wrote nothing", str(target))
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, target)
+    except BaseException:
+        if tmp.is_dir() and not tmp.is_symlink():
+            shutil.rmtree(tmp, ignore_errors=True)
+        elif os.path.lexists(tmp):
+            os.unlink(tmp)
+        raise
 
 
 def write_text(path: str | Path, text: str) -> Path:
@@ -68,23 +185,243 @@ def json_default(o):
 
 
 @contextmanager
-def atomic_dir(path: str | Path):
-    """Yield a temporary folder beside ``path``; on success it replaces ``path`` whole."""
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+def signals_held():
+    """SIGINT and SIGTERM wait until the block is done (a rename pair is not cut in half)."""
+    sigs = {signal.SIGINT, signal.SIGTERM}
     try:
-        yield tmp
-        os.chmod(tmp, 0o777 & ~_umask())
-        if target.exists():
-            old = target.with_name(f".{target.name}.old")
-            if old.exists():
-                shutil.rmtree(old)
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, sigs)
+    except (AttributeError, OSError, ValueError):  # pragma: no cover - not POSIX
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _swap_in(tmp: Path, target: Path) -> None:
+    """Put the complete folder ``tmp`` at ``target``, replacing what was there whole."""
+    os.chmod(tmp, 0o777 & ~_umask())
+    with signals_held():
+        if os.path.lexists(target):
+            old = temp_name(target, "old")
             os.replace(target, old)
             os.replace(tmp, target)
-            shutil.rmtree(old)
         else:
             os.replace(tmp, target)
+            old = None
+    if old is not None:
+        if old.is_dir() and not old.is_symlink():
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            old.unlink(missing_ok=True)
+
+
+@contextmanager
+def atomic_dir(path: str | Path):
+    """Yield a temporary folder beside ``path``; on success it replaces ``path`` whole."""
+    target = checked_output(path)
+    tmp = temp_dir(target)
+    try:
+        yield tmp
+        _swap_in(tmp, target)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+# ---------------------------------------------------------------------------------------------
+# one design folder under the output root
+
+
+@contextmanager
+def output_root(out: str | Path):
+    """Make ``out`` the output root of the writers for the duration of the block; the folder
+    is created if needed (and removed again if the block fails and left it empty)."""
+    root = resolve_root(out)
+    created = not root.exists()
+    root.mkdir(parents=True, exist_ok=True)
+    _ROOTS.append(root)
+    try:
+        yield root
+    except BaseException:
+        if created:
+            try:
+                root.rmdir()
+            except OSError:
+                pass
+        raise
+    finally:
+        _ROOTS.remove(root)
+
+
+def design_path(root: str | Path, name: str) -> Path:
+    """``root/name`` after the name rule and the path check; a symbolic link there that leads
+    outside the root is refused."""
+    from gearcad.core.design import check_name
+
+    check_name(name)
+    root = Path(root).resolve()
+    path = root / name
+    if path.is_symlink():
+        real = path.resolve()
+        if not real.is_relative_to(root) or real == root:
+            raise DesignError(f"{str(path)!r}: a symbolic link to {str(real)!r}, outside the "
+                              f"output root; remove it or choose another --out")
+    elif path.exists() and not path.is_dir():
+        raise DesignError(f"{str(path)!r}: exists and is not a folder")
+    return inside_root(path, root)
+
+
+@contextmanager
+def design_lock(path: Path):
+    """An exclusive lock for writing the design folder ``path``; a second run of the same
+    design is refused with one line while the first runs. The lock dies with its process."""
+    import fcntl
+
+    lock = path.with_name(f".{path.name}{LOCK_SUFFIX}")
+    while True:
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise DesignError(f"{str(path)!r}: another gearcad run is writing this design "
+                              f"now (lock {lock.name}); wait for it or use another --out"
+                              ) from None
+        try:   # the file may have been unlinked by its last holder before we locked it
+            same = os.fstat(fd).st_ino == os.stat(lock).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        yield lock
+    finally:
+        try:
+            os.unlink(lock)
+        finally:
+            os.close(fd)
+
+
+def _link_or_copy(src, dst):
+    try:
+        os.link(src, dst, follow_symlinks=False)
+    except OSError:
+        shutil.copy2(src, dst, follow_symlinks=False)
+
+
+def _ignore_temporaries(folder, names):
+    return [n for n in names if TEMP_NAME.fullmatch(n) or n.endswith(LOCK_SUFFIX)]
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    elif os.path.lexists(path):
+        path.unlink(missing_ok=True)
+
+
+def _journal_name(path: Path) -> Path:
+    return temp_name(path, "running")
+
+
+def recover(root: str | Path) -> list[str]:
+    """Undo what runs killed in the middle (SIGKILL, power loss) left in ``root``: a design
+    folder such a run was writing is put back as it was before, and the run's temporaries are
+    removed. Only names gearcad wrote are touched. Returns what was done, one line each."""
+    root = Path(root)
+    done = []
+    try:
+        names = os.listdir(root)
+    except (FileNotFoundError, NotADirectoryError):
+        return done
+    for n in names:
+        m = TEMP_NAME.fullmatch(n)
+        if (m is None or n.startswith("..") or ".running.gearcad-" not in n
+                or _alive(int(m.group(1)))):
+            continue
+        journal = root / n
+        try:
+            entry = json.loads(journal.read_text(encoding="utf-8"))
+            folder = root / entry["folder"]
+            backup = root / entry["backup"] if entry.get("backup") else None
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+        if folder.parent != root or (backup is not None and backup.parent != root):
+            continue
+        if backup is None:              # the folder did not exist before that run
+            if entry.get("started"):
+                _remove(folder)
+                done.append(f"removed {folder.name}/, left incomplete by a killed run")
+        elif backup.is_dir():           # put the folder back as it was
+            if os.path.lexists(folder):
+                trash = temp_name(folder, "trash")
+                os.replace(folder, trash)
+                _remove(trash)
+            os.replace(backup, folder)
+            done.append(f"restored {folder.name}/ as it was before a killed run")
+        journal.unlink(missing_ok=True)
+    done += [f"removed {p.name}" for p in remove_stale(root)]
+    return done
+
+
+@contextmanager
+def design_output(out: str | Path, name: str, keep_existing: bool = True):
+    """The folder ``<out>/<name>/`` of one design, written whole or not at all.
+
+    The name is checked and the folder resolved inside the output root; a lock keeps a second
+    run of the same design out. The folder as it was is set aside (the files already there
+    stay, as links, when ``keep_existing``); when the block ends without error the copy set
+    aside is dropped, on an error or an interrupt the folder is put back as it was, so the
+    output root is left as it was. What killed runs left is undone first (:func:`recover`).
+    Yields the design folder.
+    """
+    with output_root(out) as root:
+        path = design_path(root, name)
+        with design_lock(path):
+            recover(root)
+            remove_stale(path)
+            journal = _journal_name(path)
+            backup = temp_name(path, "old") if os.path.lexists(path) else None
+            entry = {"folder": path.name, "backup": backup.name if backup else None,
+                     "started": False}
+            write_text(journal, json.dumps(entry))
+            stage = None
+            try:
+                if backup is not None:
+                    stage = temp_name(path)
+                    if keep_existing and path.is_dir():
+                        shutil.copytree(path, stage, symlinks=True, ignore=_ignore_temporaries,
+                                        copy_function=_link_or_copy)
+                    else:
+                        stage.mkdir()
+                    with signals_held():
+                        os.replace(path, backup)
+                        os.replace(stage, path)
+                    stage = None
+                else:
+                    write_text(journal, json.dumps(dict(entry, started=True)))
+                    path.mkdir()
+                yield path
+            except BaseException:
+                with signals_held():
+                    trash = None
+                    if stage is not None:
+                        _remove(stage)
+                    if backup is None:
+                        trash = path
+                    elif backup.is_dir():
+                        if os.path.lexists(path):
+                            trash = temp_name(path, "trash")
+                            os.replace(path, trash)
+                        os.replace(backup, path)
+                    if trash is not None:
+                        _remove(trash)
+                    journal.unlink(missing_ok=True)
+                raise
+            else:
+                journal.unlink(missing_ok=True)
+                if backup is not None:
+                    _remove(backup)
