@@ -364,7 +364,33 @@ def recover(root: str | Path) -> list[str]:
             done.append(f"restored {folder.name}/ as it was before a killed run")
         journal.unlink(missing_ok=True)
     done += [f"removed {p.name}" for p in remove_stale(root)]
+    done += [f"removed {p.name}" for p in _remove_free_locks(root)]
     return done
+
+
+def _remove_free_locks(root: Path) -> list[Path]:
+    """Lock files nobody holds (their holder was killed before it could remove them)."""
+    import fcntl
+
+    removed = []
+    for n in os.listdir(root):
+        if not (n.startswith(".") and n.endswith(LOCK_SUFFIX)):
+            continue
+        lock = root / n
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CLOEXEC | os.O_NOFOLLOW)
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            if os.fstat(fd).st_ino == os.stat(lock).st_ino:
+                os.unlink(lock)
+                removed.append(lock)
+        except OSError:   # held by a live run, or gone already
+            pass
+        finally:
+            os.close(fd)
+    return removed
 
 
 @contextmanager
@@ -376,7 +402,8 @@ def design_output(out: str | Path, name: str, keep_existing: bool = True):
     stay, as links, when ``keep_existing``); when the block ends without error the copy set
     aside is dropped, on an error or an interrupt the folder is put back as it was, so the
     output root is left as it was. What killed runs left is undone first (:func:`recover`).
-    Yields the design folder.
+    Yields the design folder. Files kept from before are links to the files set aside:
+    writers replace files (as every writer here does), they never write into one.
     """
     with output_root(out) as root:
         path = design_path(root, name)
