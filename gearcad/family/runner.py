@@ -18,6 +18,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
@@ -47,6 +48,42 @@ def _tag(rc: int, status_file: Path) -> str:
     return "CRASH"
 
 
+_CHILDREN: set[subprocess.Popen] = set()
+_CHILDREN_LOCK = threading.Lock()
+
+
+def _run_child(cmd: list[str], timeout: float, env: dict) -> subprocess.CompletedProcess:
+    """``subprocess.run`` that :func:`stop_members` can reach."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env)
+    with _CHILDREN_LOCK:
+        _CHILDREN.add(proc)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        out, err = proc.communicate()
+        raise subprocess.TimeoutExpired(cmd, timeout, output=out, stderr=err) from None
+    finally:
+        with _CHILDREN_LOCK:
+            _CHILDREN.discard(proc)
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
+
+
+def stop_members(grace: float = 30.0) -> None:
+    """SIGTERM to every member still running (each puts its folder back), then wait."""
+    with _CHILDREN_LOCK:
+        running = list(_CHILDREN)
+    for proc in running:
+        proc.terminate()
+    t0 = time.monotonic()
+    for proc in running:
+        try:
+            proc.wait(timeout=max(0.1, grace - (time.monotonic() - t0)))
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
 def run_member(member, out_root: Path, args) -> dict:
     toml_path = out_root / f"{member.name}.toml"
     atomic.write_text(toml_path, "# expanded gear-family member, written by gearcad family\n"
@@ -57,8 +94,7 @@ def run_member(member, out_root: Path, args) -> dict:
     status_file.unlink(missing_ok=True)
     env = dict(os.environ, GEARCAD_STATUS_FILE=str(status_file))
     try:
-        proc = subprocess.run(_member_command(toml_path, out_root, args), capture_output=True,
-                              text=True, timeout=args.timeout, env=env)
+        proc = _run_child(_member_command(toml_path, out_root, args), args.timeout, env)
         status = _tag(proc.returncode, status_file)
         status_file.unlink(missing_ok=True)
         log = proc.stdout + proc.stderr
@@ -118,12 +154,18 @@ def run_family(args) -> int:
     results = {}
     with ThreadPoolExecutor(max_workers=min(args.jobs, n)) as pool:
         futures = {pool.submit(run_member, m, out_root, args): m.name for m in fam.members}
-        for k, fut in enumerate(as_completed(futures), 1):
-            r = fut.result()
-            results[r["name"]] = r
-            extra = f": {r['message']}" if r["message"] else ""
-            print(f"  [{k}/{n}] {r['name']}: {r['status']} in {r['seconds']:.1f} s{extra}",
-                  flush=True)
+        try:
+            for k, fut in enumerate(as_completed(futures), 1):
+                r = fut.result()
+                results[r["name"]] = r
+                extra = f": {r['message']}" if r["message"] else ""
+                print(f"  [{k}/{n}] {r['name']}: {r['status']} in {r['seconds']:.1f} s{extra}",
+                      flush=True)
+        except BaseException:   # interrupted: start no more members, stop the running ones
+            for fut in futures:
+                fut.cancel()
+            stop_members()
+            raise
     ordered = [results[m.name] for m in fam.members]
     rows = [member_summary_row(r) for r in ordered]
     atomic.write_json(out_root / "family.json", {"family": fam.name, "source": fam.source,
