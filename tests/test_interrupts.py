@@ -220,3 +220,21 @@ def test_recover_puts_back_a_folder_a_killed_run_was_writing(tmp_path):
     assert sorted(os.listdir(root)) == ["d"]
     assert os.listdir(root / "d") == ["analysis.json"]
     assert (tmp_path / "victim").is_dir()
+
+
+def test_sigterm_in_the_middle_of_a_family_leaves_the_root_as_it_was(small, tmp_path):
+    fam = tmp_path / "fam.toml"
+    fam.write_text(f'[family]\nname = "fam"\nbase = "{small}"\n'
+                   '[[member]]\nname = "a"\n[[member]]\nname = "b"\n[[member]]\nname = "c"\n')
+    root = tmp_path / "out"
+    (root / "fam").mkdir(parents=True)
+    (root / "fam" / "summary.csv").write_text("an earlier family\n")
+    before = tree(root)
+    proc = gearcad("family", fam, "--out", root, "--jobs", "1", "--skip-build", "--no-3d",
+                   "--samples", "201")
+    wait_for(proc, root, "fam/a/analysis.json")          # member a is in its checks
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    time.sleep(0.5)                                       # no member goes on writing
+    assert tree(root) == before

@@ -37,6 +37,5 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     fam = load_family(args.family)
     check_name(fam.name, "family.name")
-    outputs.design_path(outputs.resolve_root(args.out), fam.name)
-    with outputs.output_root(args.out):
+    with outputs.design_output(args.out, fam.name):
         return run_family(args)
