@@ -216,10 +216,21 @@ def test_recover_puts_back_a_folder_a_killed_run_was_writing(tmp_path):
     (root / f".f.running.gearcad-{dead}-00000004.tmp").write_text(
         json.dumps({"folder": "../victim", "backup": None, "started": True}))
     (tmp_path / "victim").mkdir()
-    outputs.recover(root)
-    assert sorted(os.listdir(root)) == ["d"]
+    # design g is being written by a live run: its killed run's leftovers wait for it
+    (root / "g").mkdir()
+    g_backup = root / f".g.old.gearcad-{dead}-00000005.tmp"
+    g_backup.mkdir()
+    (g_backup / "kept.txt").write_text("g before the killed run")
+    g_journal = root / f".g.running.gearcad-{dead}-00000006.tmp"
+    g_journal.write_text(json.dumps({"folder": "g", "backup": g_backup.name, "started": False}))
+    with outputs.design_lock(root / "g"):
+        outputs.recover(root)
+        assert sorted(os.listdir(root)) == sorted(["d", "g", g_backup.name, g_journal.name,
+                                                   ".g.gearcad.lock"])
     assert os.listdir(root / "d") == ["analysis.json"]
     assert (tmp_path / "victim").is_dir()
+    outputs.recover(root)
+    assert sorted(os.listdir(root)) == ["d", "g"] and os.listdir(root / "g") == ["kept.txt"]
 
 
 def test_sigterm_in_the_middle_of_a_family_leaves_the_root_as_it_was(small, tmp_path):

@@ -33,6 +33,8 @@ _ROOTS: list[Path] = []
 #: temporaries gearcad writes; group 1 is the writing process
 TEMP_NAME = re.compile(r"\..+\.gearcad-(\d+)-[a-z0-9_]+\.tmp")
 LOCK_SUFFIX = ".gearcad.lock"
+#: a folder name a journal may name (the design-name rule, checked again on reading)
+NAME_OK = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]{0,99}")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -107,9 +109,10 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def remove_stale(folder: str | Path) -> list[Path]:
+def remove_stale(folder: str | Path, keep=()) -> list[Path]:
     """Remove, in ``folder`` only, the temporaries gearcad wrote whose process has ended (a
-    SIGKILL leaves them); anything else is left alone. Returns what was removed."""
+    SIGKILL leaves them), except the names in ``keep``; anything else is left alone. Returns
+    what was removed."""
     folder = Path(folder)
     removed = []
     try:
@@ -118,7 +121,7 @@ def remove_stale(folder: str | Path) -> list[Path]:
         return removed
     for e in entries:
         m = TEMP_NAME.fullmatch(e.name)
-        if m is None or _alive(int(m.group(1))):
+        if m is None or e.name in keep or _alive(int(m.group(1))):
             continue
         path = Path(e.path)
         if e.is_dir(follow_symlinks=False):
@@ -327,43 +330,75 @@ def _journal_name(path: Path) -> Path:
     return temp_name(path, "running")
 
 
-def recover(root: str | Path) -> list[str]:
-    """Undo what runs killed in the middle (SIGKILL, power loss) left in ``root``: a design
-    folder such a run was writing is put back as it was before, and the run's temporaries are
-    removed. Only names gearcad wrote are touched. Returns what was done, one line each."""
-    root = Path(root)
-    done = []
-    try:
-        names = os.listdir(root)
-    except (FileNotFoundError, NotADirectoryError):
-        return done
-    for n in names:
+def _journals(root: Path) -> list[tuple[Path, dict, bool]]:
+    """(journal, entry, writer alive) of every readable run journal in ``root``."""
+    out = []
+    for n in os.listdir(root):
         m = TEMP_NAME.fullmatch(n)
-        if (m is None or n.startswith("..") or ".running.gearcad-" not in n
-                or _alive(int(m.group(1)))):
+        if m is None or n.startswith("..") or ".running.gearcad-" not in n:
             continue
-        journal = root / n
         try:
-            entry = json.loads(journal.read_text(encoding="utf-8"))
-            folder = root / entry["folder"]
-            backup = root / entry["backup"] if entry.get("backup") else None
+            entry = json.loads((root / n).read_text(encoding="utf-8"))
+            str(entry["folder"])
         except (OSError, ValueError, KeyError, TypeError):
             continue
-        if folder.parent != root or (backup is not None and backup.parent != root):
+        out.append((root / n, entry, _alive(int(m.group(1)))))
+    return out
+
+
+def _undo(root: Path, journal: Path, entry: dict) -> str | None:
+    folder = root / str(entry["folder"])
+    backup = root / str(entry["backup"]) if entry.get("backup") else None
+    if folder.parent != root or (backup is not None and backup.parent != root):
+        return None                      # not a journal gearcad wrote: leave it alone
+    what = None
+    if backup is None:                   # the folder did not exist before that run
+        if entry.get("started") and os.path.lexists(folder):
+            _remove(folder)
+            what = f"removed {folder.name}/, left incomplete by a killed run"
+    elif backup.is_dir():                # put the folder back as it was
+        if os.path.lexists(folder):
+            trash = temp_name(folder, "trash")
+            os.replace(folder, trash)
+            _remove(trash)
+        os.replace(backup, folder)
+        what = f"restored {folder.name}/ as it was before a killed run"
+    journal.unlink(missing_ok=True)
+    return what
+
+
+def recover(root: str | Path, holding: str | None = None) -> list[str]:
+    """Undo what runs killed in the middle (SIGKILL, power loss) left in ``root``: a design
+    folder such a run was writing is put back as it was before, and the run's temporaries are
+    removed. Only names gearcad wrote are touched. ``holding``: the design whose lock the
+    caller holds; any other design is recovered only under its own lock (skipped while a run
+    of it is going). Returns what was done, one line each."""
+    root = Path(root)
+    done = []
+    if not root.is_dir():
+        return done
+    for journal, entry, alive in _journals(root):
+        if alive:
             continue
-        if backup is None:              # the folder did not exist before that run
-            if entry.get("started"):
-                _remove(folder)
-                done.append(f"removed {folder.name}/, left incomplete by a killed run")
-        elif backup.is_dir():           # put the folder back as it was
-            if os.path.lexists(folder):
-                trash = temp_name(folder, "trash")
-                os.replace(folder, trash)
-                _remove(trash)
-            os.replace(backup, folder)
-            done.append(f"restored {folder.name}/ as it was before a killed run")
-        journal.unlink(missing_ok=True)
-    done += [f"removed {p.name}" for p in remove_stale(root)]
+        folder = str(entry["folder"])
+        try:
+            if folder == holding:
+                what = _undo(root, journal, entry)
+            else:
+                if not NAME_OK.fullmatch(folder):
+                    continue
+                with design_lock(root / folder):
+                    what = _undo(root, journal, entry)
+        except DesignError:             # that design is being written now
+            continue
+        if what:
+            done.append(what)
+    # backups that a journal still names wait for that journal's design
+    keep = set()
+    for journal, e, _ in _journals(root):
+        if NAME_OK.fullmatch(str(e["folder"])):
+            keep |= {journal.name, str(e.get("backup") or "")}
+    done += [f"removed {p.name}" for p in remove_stale(root, keep)]
     done += [f"removed {p.name}" for p in _remove_free_locks(root)]
     return done
 
@@ -408,7 +443,7 @@ def design_output(out: str | Path, name: str, keep_existing: bool = True):
     with output_root(out) as root:
         path = design_path(root, name)
         with design_lock(path):
-            recover(root)
+            recover(root, holding=path.name)
             remove_stale(path)
             journal = _journal_name(path)
             backup = temp_name(path, "old") if os.path.lexists(path) else None
