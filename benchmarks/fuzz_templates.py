@@ -304,17 +304,22 @@ def run_one(kind: str, mutant: str | bytes, work: Path) -> dict:
             "error": e.strip()[:300], "problem": problem}
 
 
-def campaign(n: int, seed: int, scratch: Path, progress=None) -> tuple[Counter, list[dict]]:
+def campaign(n: int, seed: int, scratch: Path, progress=None, examples=None
+             ) -> tuple[Counter, list[dict]]:
+    """Run ``n`` mutations; returns the counts by class and the improper outcomes.
+    ``examples``: a dict that receives the first message of each class."""
     import shutil
 
     counts: Counter = Counter()
     problems = []
+    examples = {} if examples is None else examples
     for i, (kind, mutant) in enumerate(mutations(n, seed)):
         work = scratch / "box" / "work"
         if work.parent.exists():
             shutil.rmtree(work.parent)
         r = run_one(kind, mutant, work)
         counts[r["class"]] += 1
+        examples.setdefault(r["class"], f"{kind}: {r['error']}")
         if r["problem"]:
             problems.append(dict(r, index=i))
         if progress and (i + 1) % 250 == 0:
@@ -331,17 +336,21 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="gearcad-fuzz-") as tmp:
+        examples: dict = {}
         counts, problems = campaign(args.mutations, args.seed, Path(tmp),
-                                    progress=lambda m: print(m, file=sys.stderr, flush=True))
+                                    progress=lambda m: print(m, file=sys.stderr, flush=True),
+                                    examples=examples)
     dt = time.perf_counter() - t0
     refused = sum(v for k, v in counts.items() if k not in ("accepted", "FAILED"))
     print(f"{args.mutations} mutations (seed {args.seed}) in {dt:.1f} s: "
           f"{counts['accepted']} accepted, {refused} refused (exit 2, one line), "
           f"{len(problems)} improper")
-    print("| outcome | mutations |\n|---|---:|")
+    print("| outcome | mutations | first message of the class |\n|---|---:|---|")
     for name in ["accepted"] + [c for c, _ in CLASSES] + ["FAILED"]:
         if counts.get(name):
-            print(f"| {name} | {counts[name]} |")
+            ex = examples.get(name, "").replace("gearcad: error: ", "")
+            ex = re.sub(r"'[^']*mutant\.toml'", "'mutant.toml'", ex)[:110]
+            print(f"| {name} | {counts[name]} | {ex.replace('|', '/')} |")
     for p in problems[:20]:
         print(f"IMPROPER #{p['index']} {p['kind']}: {p['problem']} ({p['error'][:120]})")
     return 1 if problems else 0
