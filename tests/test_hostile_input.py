@@ -362,3 +362,13 @@ def test_out_that_is_a_file_is_one_line(reference_path, tmp_path, capsys):
 
 def test_a_design_loads_after_all_of_this(reference_path):
     assert load_design(reference_path).name == "hd20-i80-reference"
+
+
+def test_a_planted_lock_link_is_not_followed(reference_path, tmp_path, capsys):
+    root = tmp_path / "out"
+    root.mkdir()
+    (root / ".hd20-i80-reference.gearcad.lock").symlink_to(tmp_path / "created-outside")
+    one_line_exit_2(["run", reference_path, "--out", root, "--skip-build", "--skip-check",
+                     "--samples", "101"], capsys, "cannot open the lock")
+    assert not (tmp_path / "created-outside").exists()
+    assert sorted(os.listdir(root)) == [".hd20-i80-reference.gearcad.lock"]

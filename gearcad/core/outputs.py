@@ -3,14 +3,16 @@
 Every output is written under a temporary name and renamed when complete, so that a failure or
 an interrupt never leaves a half-written file or folder behind. A command that writes a design
 folder (``gearcad build``, ``check``, ``run``, ``family``) does it inside :func:`design_output`,
-the one place that resolves the folder, checks that it lies inside the output root the user
-chose (``--out``), holds a lock so that two runs of one design cannot mix their files, stages the
-whole folder and swaps it into place at the end. While it is active every writer of this module
-refuses a path outside that root.
+the one place that resolves the folder and checks that it lies inside the output root the user
+chose (``--out``). It holds a lock so that two runs of one design cannot mix their files, sets
+the folder as it was aside and puts it back if the command fails or is interrupted; while it
+is active every writer of this module refuses a path outside that root.
 
-Temporary names: ``.<name>.<tag>gearcad-<pid>-<random>.tmp`` (files and folders) and
-``.<name>.gearcad.lock``. Only names of that form whose process no longer runs are removed by
-:func:`remove_stale` (what a SIGKILL left): nothing else in the output root is touched.
+Names gearcad gives its temporaries, beside what they belong to:
+``.<name>.[<tag>.]gearcad-<pid>-<random>.tmp`` (files, folders, the folder set aside, the run's
+journal) and ``.<name>.gearcad.lock``. :func:`recover` removes only names of that form whose
+process no longer runs (what a SIGKILL left), after putting back a folder such a run was
+writing; nothing else in the output root is touched.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import signal
 from contextlib import contextmanager
 from pathlib import Path
 
+from gearcad.core.design import NAME_RULE, check_name
 from gearcad.core.errors import DesignError
 
 #: the output roots of the commands running in this process (innermost last)
@@ -33,8 +36,6 @@ _ROOTS: list[Path] = []
 #: temporaries gearcad writes; group 1 is the writing process
 TEMP_NAME = re.compile(r"\..+\.gearcad-(\d+)-[a-z0-9_]+\.tmp")
 LOCK_SUFFIX = ".gearcad.lock"
-#: a folder name a journal may name (the design-name rule, checked again on reading)
-NAME_OK = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]{0,99}")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -261,8 +262,6 @@ def output_root(out: str | Path):
 def design_path(root: str | Path, name: str) -> Path:
     """``root/name`` after the name rule and the path check; a symbolic link there that leads
     outside the root is refused."""
-    from gearcad.core.design import check_name
-
     check_name(name)
     root = Path(root).resolve()
     path = root / name
@@ -284,7 +283,10 @@ def design_lock(path: Path):
 
     lock = path.with_name(f".{path.name}{LOCK_SUFFIX}")
     while True:
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC | os.O_NOFOLLOW, 0o666)
+        except OSError as exc:
+            raise DesignError(f"{str(lock)!r}: cannot open the lock ({exc.strerror})") from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -385,7 +387,7 @@ def recover(root: str | Path, holding: str | None = None) -> list[str]:
             if folder == holding:
                 what = _undo(root, journal, entry)
             else:
-                if not NAME_OK.fullmatch(folder):
+                if not NAME_RULE.fullmatch(folder):
                     continue
                 with design_lock(root / folder):
                     what = _undo(root, journal, entry)
@@ -396,7 +398,7 @@ def recover(root: str | Path, holding: str | None = None) -> list[str]:
     # backups that a journal still names wait for that journal's design
     keep = set()
     for journal, e, _ in _journals(root):
-        if NAME_OK.fullmatch(str(e["folder"])):
+        if NAME_RULE.fullmatch(str(e["folder"])):
             keep |= {journal.name, str(e.get("backup") or "")}
     done += [f"removed {p.name}" for p in remove_stale(root, keep)]
     done += [f"removed {p.name}" for p in _remove_free_locks(root)]
@@ -437,7 +439,7 @@ def design_output(out: str | Path, name: str, keep_existing: bool = True):
     stay, as links, when ``keep_existing``); when the block ends without error the copy set
     aside is dropped, on an error or an interrupt the folder is put back as it was, so the
     output root is left as it was. What killed runs left is undone first (:func:`recover`).
-    Yields the design folder. Files kept from before are links to the files set aside:
+    Yields the design folder (under ``out`` as given). Files kept from before are links to the files set aside:
     writers replace files (as every writer here does), they never write into one.
     """
     with output_root(out) as root:
@@ -466,7 +468,8 @@ def design_output(out: str | Path, name: str, keep_existing: bool = True):
                 else:
                     write_text(journal, json.dumps(dict(entry, started=True)))
                     path.mkdir()
-                yield path
+                # relative if the user gave a relative root, '..' and links resolved
+                yield path if Path(out).is_absolute() else Path(os.path.relpath(path))
             except BaseException:
                 with signals_held():
                     trash = None
