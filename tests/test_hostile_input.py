@@ -372,3 +372,10 @@ def test_a_planted_lock_link_is_not_followed(reference_path, tmp_path, capsys):
                      "--samples", "101"], capsys, "cannot open the lock")
     assert not (tmp_path / "created-outside").exists()
     assert sorted(os.listdir(root)) == [".hd20-i80-reference.gearcad.lock"]
+
+
+def test_an_out_the_system_refuses_is_one_line(reference_path, capsys):
+    if not os.path.isdir("/proc/self"):
+        pytest.skip("needs /proc")
+    one_line_exit_2(["run", reference_path, "--out", "/proc/no-such-root", "--skip-build",
+                     "--skip-check", "--samples", "101"], capsys, "'/proc/no-such-root':")

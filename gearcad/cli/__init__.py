@@ -203,3 +203,7 @@ def _run(args) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as exc:   # the system refused a read or a write: permissions, disk full
+        where = f" {exc.filename!r}:" if exc.filename else ""
+        print(f"gearcad: error:{where} {one_line(exc.strerror or exc)}", file=sys.stderr)
+        return 2
