@@ -256,13 +256,16 @@ TETRA = [((0, 0, 0), (1, 0, 0), (0, 1, 0)), ((0, 0, 0), (0, 1, 0), (0, 0, 1)),
 
 
 @pytest.mark.parametrize("make, needle", [
-    (lambda p: p.with_suffix(".step").write_text("ISO-10303-21;\n"), "STEP is not read"),
+    (lambda p: p.with_suffix(".step").write_text("ISO-10303-21;\nEND-ISO-10303-21;\n"),
+     "no solid in the STEP file"),
+    (lambda p: p.with_suffix(".step").write_text('name = "x"\n'), "not a STEP file"),
     (lambda p: None, "no such file"),
     (lambda p: p.mkdir(), "is a folder"),
     (lambda p: p.write_text('name = "x"\n'), "not a valid STL"),
     (lambda p: p.write_bytes(b"\0" * 84), "not a valid STL"),
     (lambda p: (_binary_stl(p, TETRA), p.write_bytes(p.read_bytes()[:-20])), "not a valid STL"),
-    (lambda p: p.with_suffix(".obj").write_text("v 0 0 0\n"), "not an STL file"),
+    (lambda p: p.with_suffix(".obj").write_text("v 0 0 0\n"), "not an STL or STEP file"),
+    (lambda p: os.mkfifo(p), "not a regular file"),
 ])
 def test_render_refuses_what_it_cannot_read_in_one_line(make, needle, tmp_path, capsys,
                                                         monkeypatch):
@@ -287,6 +290,16 @@ def test_render_draws_a_binary_and_an_ascii_stl(tmp_path, capsys):
     png = tmp_path / "x.png"
     assert main(["render", str(b), str(a), "--png", str(png)]) == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_render_reads_a_step_part_through_the_cad_layer(tmp_path, capsys):
+    b3d = pytest.importorskip("build123d")
+    step = tmp_path / "block.step"
+    b3d.export_step(b3d.Box(10, 6, 4) - b3d.Cylinder(2, 10), str(step))
+    png = tmp_path / "block.png"
+    assert main(["render", str(step), "--png", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(os.listdir(tmp_path)) == ["block.png", "block.step"]   # no mesh left
 
 
 def test_render_png_must_be_named_png(tmp_path, capsys):
