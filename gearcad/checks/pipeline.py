@@ -229,22 +229,29 @@ def write_report(ctx: CheckContext, report: dict, out_dir) -> Path:
     with outputs.atomic_dir(target) as tmp:
         tmp = Path(tmp)
         name = f"{ctx.design.name} ({s.cs_principle} CS)"
+        d = ctx.design
         figs = {
+            "interference_map": rep.plot_map(
+                sw.theta, sw.teeth, sw.both, tmp / "interference_map.png",
+                f"Clearance by tooth and WG angle: {name}", tolerance=r.tolerance,
+                worst=r.worst_index, clear=s.contact_tol),
             "backlash": rep.plot_backlash(res["backlash"].lobe, tmp / "backlash.png",
-                                          f"Backlash per tooth: {name}"),
-            "interference_map": rep.plot_map(sw.theta, sw.teeth, sw.both,
-                                             tmp / "interference_map.png",
-                                             f"Clearance map: {name}", threshold=r.tolerance),
-            "trajectories": rep.plot_trajectories(res["trajectories"], outline, a.roots.xy,
-                                                  a.contact, tmp / "trajectories.png",
-                                                  f"Trajectories, quarter WG turn: {name}"),
+                                          f"Backlash per tooth, WG still: {name}",
+                                          table_teeth=s.backlash_teeth),
             "contact": rep.plot_contact(sw.theta, r.in_contact, tmp / "contact.png",
                                         f"Teeth in contact: {name}", s.contact_tol * 1e3),
+            "trajectories": rep.plot_trajectories(
+                res["trajectories"], outline, a.roots.xy, a.contact, tmp / "trajectories.png",
+                rep.trajectory_title(name, res["trajectories"], d.lobes)),
         }
+        contact = _contact_summary(a)
+        if contact is not None:
+            report["contact"] = contact
         report["figures"] = {k: p.name for k, p in figs.items()}
         ctx.timings["report"] = time.perf_counter() - t
         report["timings_s"] = dict(ctx.timings)
-        rep.write_html(tmp / "report.html", report, figs)
+        rep.write_html(tmp / "report.html", report, figs, design=ctx.design,
+                       contact=contact)
         outputs.write_json(tmp / "report.json", report)
     report["paths"] = {"dir": str(target), "html": str(target / "report.html"),
                        "json": str(target / "report.json"),
@@ -304,6 +311,16 @@ def check_all(design: Design, out_dir, angles: int | None = None, cs_principle: 
     write_report(ctx, report, out_dir)
     report["timings_s"]["total"] = time.perf_counter() - t0
     return report
+
+
+def _contact_summary(analysis) -> list | None:
+    """Hertz pressure and film ratio per conjugate branch (None where they cannot be had)."""
+    from gearcad.engineering.contact import contact_quantities
+
+    try:
+        return contact_quantities(analysis).summary()
+    except (ValueError, KeyError, TypeError, ArithmeticError):
+        return None
 
 
 def _num(v) -> float | None:

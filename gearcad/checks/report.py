@@ -1,7 +1,8 @@
 """The check report: PNG plots (matplotlib, Agg backend) and one self-contained HTML page.
 
-Lengths are shown in micrometres and angles in degrees here, at the user-facing edge only; the
-data handed in is in mm and rad.
+Lengths are shown in micrometres (µm) and angles in degrees here, at the user-facing edge only;
+the data handed in is in mm and rad. Each ``figure_*`` function returns the matplotlib figure
+(so its titles and labels can be read back); each ``plot_*`` saves it as PNG.
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ import numpy as np
 
 from gearcad.core import outputs
 
-UM = 1e3  # mm -> um
+UM = 1e3  # mm -> µm
+MU = "\u00b5m"
 
 
 def _plt():
@@ -31,86 +33,215 @@ def _save(fig, path: Path) -> Path:
     with outputs.atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)
     _plt().close(fig)
-    return path
+    return Path(path)
 
 
-def plot_backlash(bl: dict, path: Path, title: str) -> Path:
+# ---------------------------------------------------------------------------------------------
+# backlash
+
+
+def working_flank(bl: dict) -> str:
+    """The flank that closes on the teeth in mesh on the side ``tooth > 0`` of the major axis
+    (the other side is its mirror image): the one with the smaller median normal clearance."""
+    t = np.asarray(bl["tooth"])
+    pos = t > 0
+    r = np.nanmedian(np.asarray(bl["clearance_right"], float)[pos])
+    left = np.nanmedian(np.asarray(bl["clearance_left"], float)[pos])
+    return "right" if r <= left else "left"
+
+
+def in_mesh(bl: dict, flank: str) -> np.ndarray:
+    """Teeth whose ``flank`` faces a CS flank (circumferential backlash defined)."""
+    v = np.asarray(bl[f"backlash_{flank}"], dtype=float)
+    return np.isfinite(v)
+
+
+def backlash_ranges(bl: dict) -> dict:
+    """Backlash range per flank over the teeth ``0..z1/(2 lobes)`` in mesh (mm), and which
+    flank works."""
+    work = working_flank(bl)
+    idle = "left" if work == "right" else "right"
+    t = np.asarray(bl["tooth"])
+    out = {"working": work, "idle": idle}
+    for role, fl in (("working", work), ("idle", idle)):
+        v = np.asarray(bl[f"backlash_{fl}"], dtype=float)
+        m = (t >= 0) & np.isfinite(v)
+        out[role + "_teeth"] = [int(t[m].min()), int(t[m].max())] if m.any() else None
+        out[role + "_range"] = [float(v[m].min()), float(v[m].max())] if m.any() else None
+    return out
+
+
+def figure_backlash(bl: dict, title: str, table_teeth: int | None = None):
+    """Two panels over the teeth 0..z1/(2 lobes) from the major axis (the other half is the
+    mirror image, flanks swapped): the working flank on a linear scale over the teeth in mesh,
+    and the idle flank."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(8, 4.2))
-    t = bl["tooth"]
-    ax.plot(t, bl["backlash_right"] * UM, "o-", ms=3, label="right flank, circumferential")
-    ax.plot(t, bl["backlash_left"] * UM, "s-", ms=3, label="left flank, circumferential")
-    ax.plot(t, bl["clearance_right"] * UM, ":", color="C0", label="right flank, normal")
-    ax.plot(t, bl["clearance_left"] * UM, ":", color="C1", label="left flank, normal")
-    ax.axhline(0, color="k", lw=0.6)
-    ax.set_xlabel("FS tooth (0 on the major axis, WG still)")
-    ax.set_ylabel("backlash / clearance [um]")
-    ax.set_yscale("symlog", linthresh=1.0)
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    t = np.asarray(bl["tooth"])
+    half = t >= 0
+    rng = backlash_ranges(bl)
+    work, idle = rng["working"], rng["idle"]
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.4),
+                                   gridspec_kw={"width_ratios": [1.35, 1.0]})
+    m = half & in_mesh(bl, work)
+    tt = t[m]
+    circ = np.asarray(bl[f"backlash_{work}"], float)[m] * UM
+    norm = np.asarray(bl[f"clearance_{work}"], float)[m] * UM
+    ax1.plot(tt, circ, "o-", ms=4, color="C0", label="circumferential backlash")
+    ax1.plot(tt, norm, "s:", ms=3, color="C2", label="normal clearance")
+    ax1.axhline(0, color="k", lw=0.7)
+    if table_teeth:
+        ax1.axvspan(-0.5, table_teeth - 0.5, color="0.92", zorder=0,
+                    label=f"teeth 0\u2013{table_teeth - 1} (table)")
+    if len(circ):
+        lo, hi = float(np.min(circ)), float(np.max(circ))
+        ax1.annotate(f"circumferential: {lo:+.3f} \u2026 {hi:+.3f} {MU}", xy=(0.5, 0.96),
+                     xycoords="axes fraction", va="top", ha="center", fontsize=9,
+                     bbox=dict(boxstyle="round", fc="white", ec="0.7"))
+    ax1.set_xlabel("FS tooth from the major axis (WG still)")
+    ax1.set_ylabel(f"working flank ({work}) [{MU}]")
+    ax1.set_title(f"working flank ({work}), {int(m.sum())} teeth in mesh", fontsize=10)
+    ax1.grid(alpha=0.3)
+    ax1.legend(fontsize=8, loc="center right")
+    from matplotlib.ticker import MaxNLocator
+
+    ax1.xaxis.set_major_locator(MaxNLocator(integer=True))
+    mi = half & in_mesh(bl, idle)
+    circ_i = np.asarray(bl[f"backlash_{idle}"], float)[mi] * UM
+    norm_i = np.asarray(bl[f"clearance_{idle}"], float)[half] * UM
+    ax2.plot(t[mi], circ_i, "o-", ms=3, color="C1", label="circumferential backlash")
+    ax2.plot(t[half], norm_i, "s:", ms=2.5, color="C3", label="normal clearance")
+    ax2.axhline(0, color="k", lw=0.7)
+    ax2.set_xlabel("FS tooth from the major axis (WG still)")
+    ax2.set_ylabel(f"idle flank ({idle}) [{MU}]")
+    ax2.set_title(f"idle flank ({idle}): the side that opens", fontsize=10)
+    ax2.grid(alpha=0.3)
+    ax2.legend(fontsize=8, loc="upper left")
+    ax2.xaxis.set_major_locator(MaxNLocator(integer=True))
+    fig.suptitle(title + f"\nteeth > 0; teeth < 0 mirror them with the flanks swapped",
+                 fontsize=11)
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
 
 
-def plot_map(theta, teeth, clearance, path: Path, title: str, limit_um: float = 5.0,
-             threshold: float = 0.0) -> Path:
-    """Clearance by tooth and WG angle; black contour: interference deeper than
-    ``threshold`` (mm)."""
+def plot_backlash(bl: dict, path: Path, title: str, table_teeth: int | None = None) -> Path:
+    return _save(figure_backlash(bl, title, table_teeth), path)
+
+
+# ---------------------------------------------------------------------------------------------
+# clearance map
+
+
+def map_limits(clearance: np.ndarray, tolerance: float, clear: float = 1e-3) -> tuple[float, float]:
+    """Colour range (µm) of the clearance map: down to the deepest interference or twice the
+    fit tolerance, up to ``clear`` (mm, the contact tolerance) or as far as down, so the
+    sub-micrometre structure around zero shows."""
+    lo = max(2.0 * tolerance * UM, 1.3 * max(0.0, -float(np.min(clearance))) * UM, 0.05)
+    return -lo, max(lo, clear * UM)
+
+
+def figure_map(theta, teeth, clearance, title: str, tolerance: float = 0.0, worst=None,
+               clear: float = 1e-3):
+    """Clearance by tooth and WG angle on a diverging scale centred on 0 (red: interference,
+    blue: clear; clearances beyond the range in grey), the fit tolerance as a dashed contour
+    and a mark on the colour bar, the worst cell marked."""
     plt = _plt()
     from matplotlib.colors import TwoSlopeNorm
 
-    fig, ax = plt.subplots(figsize=(8, 5))
-    c = np.clip(clearance * UM, -limit_um, 4 * limit_um)
-    norm = TwoSlopeNorm(vmin=-limit_um, vcenter=0.0, vmax=4 * limit_um)
+    c = np.asarray(clearance, float) * UM
+    lo, hi = map_limits(clearance, tolerance, clear)
+    cmap = plt.get_cmap("RdBu").copy()
+    cmap.set_over("0.85")
+    cmap.set_under("black")
+    fig, ax = plt.subplots(figsize=(8.5, 5.2))
     deg = np.degrees(theta)
-    im = ax.pcolormesh(deg, teeth, c, cmap="RdBu", norm=norm, shading="nearest")
-    bad = clearance < -threshold
-    if bad.any() and not bad.all():
-        ax.contour(deg, teeth, bad.astype(float), levels=[0.5], colors="k", linewidths=0.8)
-    fig.colorbar(im, ax=ax, label=f"min clearance of both flanks [um] (clipped at "
-                                  f"-{limit_um:g} / {4 * limit_um:g})")
+    im = ax.pcolormesh(deg, teeth, c, cmap=cmap, norm=TwoSlopeNorm(0.0, lo, hi),
+                       shading="nearest")
+    if tolerance > 0 and (c < -tolerance * UM).any():
+        ax.contour(deg, teeth, c, levels=[-tolerance * UM], colors="k", linewidths=0.9)
+    cb = fig.colorbar(im, ax=ax, extend="both")
+    cb.set_label(f"clearance, smaller of both flanks [{MU}]\n(grey: above {hi:.2g} {MU}, "
+                 "out of mesh)")
+    if tolerance > 0:
+        cb.ax.axhline(-tolerance * UM, color="k", ls="--", lw=1.2)
+        cb.ax.text(1.6, -tolerance * UM, f" fit tol.\n -{tolerance * UM:.3f}", va="center",
+                   fontsize=7, transform=cb.ax.get_yaxis_transform())
+    if worst is not None:
+        i, j = worst
+        ax.plot(deg[j], teeth[i], marker="o", ms=11, mfc="none", mec="k", mew=1.6)
+        txt = (f"worst: {c[i, j]:+.3f} {MU}\ntooth {int(teeth[i])}, WG {deg[j]:.1f}\u00b0")
+        ax.annotate(txt, (deg[j], teeth[i]), xytext=(12, 12), textcoords="offset points",
+                    fontsize=8, bbox=dict(boxstyle="round", fc="white", ec="0.6"))
     ax.set_xlabel("WG turn relative to the CS [deg]")
     ax.set_ylabel("FS tooth")
-    ax.set_title(title)
+    ax.set_title(title, fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
 
 
-def plot_trajectories(traj: dict, cs_outline: np.ndarray, roots_xy, contact, path: Path,
-                      title: str) -> Path:
+def plot_map(theta, teeth, clearance, path: Path, title: str, tolerance: float = 0.0,
+             worst=None, clear: float = 1e-3) -> Path:
+    return _save(figure_map(theta, teeth, clearance, title, tolerance, worst, clear), path)
+
+
+# ---------------------------------------------------------------------------------------------
+# trajectories and contact
+
+
+def trajectory_title(design_name: str, traj: dict, lobes: int) -> str:
+    """The trajectory plot's title, from the WG turn actually covered."""
+    span = math.degrees(float(np.max(traj["wg_turn"])))
+    return (f"Tooth paths in the CS frame: {design_name}\n"
+            f"WG turn 0\u2013{span:.0f}\u00b0 from the major axis ({lobes}-lobe WG)")
+
+
+def figure_trajectories(traj: dict, cs_outline: np.ndarray, roots_xy, contact, title: str):
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(7.5, 6))
-    ax.plot(cs_outline[:, 0], cs_outline[:, 1], "k-", lw=0.8, label="CS outline")
+    fig, ax = plt.subplots(figsize=(9.5, 5.2))
+    ax.plot(cs_outline[:, 0], cs_outline[:, 1], "k-", lw=0.9, label="CS outline")
     ax.plot(*traj["A"].T, "-", lw=1.2, label="tip corner A (right)")
     ax.plot(*traj["A_left"].T, "-", lw=1.2, label="tip corner A' (left)")
     ax.plot(*traj["origin"].T, "-", lw=1.0, label="tooth origin O1")
     if roots_xy is not None and len(roots_xy):
-        ax.plot(*roots_xy[~contact].T, ".", ms=1.5, color="0.6",
-                label="roots of the meshing equation (not contact)")
-        ax.plot(*roots_xy[contact].T, ".", ms=2.5, color="C3", label="conjugate (contact)")
+        ax.plot(*roots_xy[~contact].T, "x", ms=2.5, color="0.45",
+                label="meshing-equation roots, not contact")
+        ax.plot(*roots_xy[contact].T, ".", ms=3, color="C3", label="conjugate (contact)")
     ax.set_aspect("equal")
     ax.set_xlim(-1.2, 1.2)
-    ax.set_ylim(min(traj["origin"][:, 1].min(), 24.3) - 0.05, cs_outline[:, 1].max() + 0.1)
+    ax.set_ylim(min(traj["origin"][:, 1].min(), cs_outline[:, 1].min()) - 0.05,
+                cs_outline[:, 1].max() + 0.1)
     ax.set_xlabel("x2 [mm]")
     ax.set_ylabel("y2 [mm]")
-    ax.set_title(title)
+    ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="lower left")
+    ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.02, 0.5))
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
+
+
+def plot_trajectories(traj: dict, cs_outline: np.ndarray, roots_xy, contact, path: Path,
+                      title: str) -> Path:
+    return _save(figure_trajectories(traj, cs_outline, roots_xy, contact, title), path)
+
+
+def figure_contact(theta, count, title: str, tol_um: float):
+    plt = _plt()
+    from matplotlib.ticker import MaxNLocator
+
+    count = np.asarray(count)
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    ax.step(np.degrees(theta), count, where="mid")
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_ylim(count.min() - 1, count.max() + 1)
+    ax.set_xlabel("WG turn relative to the CS [deg]")
+    ax.set_ylabel(f"teeth with clearance \u2264 {tol_um:g} {MU}")
+    ax.set_title(title + f": {count.min()} to {count.max()} teeth", fontsize=10)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
 
 
 def plot_contact(theta, count, path: Path, title: str, tol_um: float) -> Path:
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(8, 3.6))
-    ax.step(np.degrees(theta), count, where="mid")
-    ax.set_xlabel("WG turn relative to the CS [deg]")
-    ax.set_ylabel(f"teeth with clearance <= {tol_um:g} um")
-    ax.set_title(title)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    return _save(fig, path)
+    return _save(figure_contact(theta, count, title, tol_um), path)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -122,97 +253,238 @@ def _fmt(v, scale=1.0, digits=4):
         return "&ndash;"
     if isinstance(v, (int, np.integer)) and scale == 1.0:
         return str(int(v))
-    return f"{float(v) * scale:.{digits}g}" if abs(float(v) * scale) >= 1e4 else \
-        f"{float(v) * scale:.{digits}f}"
+    x = float(v) * scale
+    return f"{x:.{digits}g}" if abs(x) >= 1e4 else f"{x:.{digits}f}"
 
 
-def _table(headers, rows) -> str:
-    h = "".join(f"<th>{html.escape(x)}</th>" for x in headers)
+def _table(headers, rows, cls: str = "") -> str:
+    h = "".join(f"<th>{x}</th>" for x in headers)
     body = "".join("<tr>" + "".join(f"<td>{c}</td>" for c in r) + "</tr>" for r in rows)
-    return f"<table><thead><tr>{h}</tr></thead><tbody>{body}</tbody></table>"
+    c = f" class='{cls}'" if cls else ""
+    return (f"<div class='scroll'><table{c}><thead><tr>{h}</tr></thead><tbody>{body}</tbody>"
+            "</table></div>")
 
 
-CSS = """body{font-family:sans-serif;max-width:1000px;margin:2em auto;color:#222}
-table{border-collapse:collapse;margin:0.6em 0}td,th{border:1px solid #bbb;padding:2px 8px;
-text-align:right}th{background:#eee}figure{margin:1em 0}img{max-width:100%}
-.bad{color:#b00;font-weight:bold}.ok{color:#070;font-weight:bold}"""
+def _details(summary: str, inner: str) -> str:
+    return f"<details><summary>{html.escape(summary)}</summary>{inner}</details>"
 
 
-def write_html(path: Path, report: dict, figures: dict[str, Path]) -> Path:
+CSS = """*{box-sizing:border-box}
+body{font-family:system-ui,sans-serif;max-width:1040px;margin:1.5em auto;padding:0 1em;
+color:#222;line-height:1.4}
+table{border-collapse:collapse;margin:0.5em 0}td,th{border:1px solid #bbb;padding:2px 8px;
+text-align:right;vertical-align:top}th{background:#eee}td:first-child,th:first-child{text-align:left}
+.scroll{max-width:100%;overflow-x:auto}
+figure{margin:1.2em 0}img{max-width:100%;height:auto;display:block}
+figcaption{font-size:0.9em;color:#444}
+.verdict{font-size:1.25em;padding:0.6em 0.9em;border-radius:6px;margin:0.8em 0}
+.verdict.ok{background:#e6f4e6;border:1px solid #7a7}.verdict.bad{background:#fbe9e9;
+border:1px solid #c77}.verdict.warn{background:#fff6e0;border:1px solid #cb7}
+.grid{display:flex;flex-wrap:wrap;gap:1.5em}.grid>div{flex:1 1 300px;min-width:0}
+.why{text-align:left;max-width:32em}
+details{margin:0.6em 0;border:1px solid #ddd;border-radius:4px;padding:0.3em 0.7em}
+summary{cursor:pointer;font-weight:600}
+ul.warn li{color:#850}"""
+
+
+def _verdict(s: dict) -> tuple[str, str, str]:
+    """(class, headline sentence, rule) from the summary, tolerant of older reports."""
+    v = str(s.get("verdict", ""))
+    text = s.get("verdict_text") or v
+    ok = v in ("pass", "meshes", "ok")
+    cls = "ok" if ok else ("warn" if v in ("marginal", "warning", "unconfirmed") else "bad")
+    return cls, str(text), str(s.get("rule", ""))
+
+
+def _where(s: dict) -> str:
+    w = s.get("worst") or {}
+    if not w:
+        return "&ndash;"
+    return (f"tooth {w.get('tooth')}, {w.get('flank')} flank, WG turn "
+            f"{math.degrees(w.get('theta', 0.0)):.2f}&deg;")
+
+
+def design_rows(design) -> list:
+    t = design.tooth
+    rows = [["module m [mm]", _fmt(design.module)], ["FS teeth z1", str(design.z1)],
+            ["CS teeth z2", str(design.z2)], ["ratio z1/(z2 - z1)", _fmt(design.ratio, 1, 1)],
+            ["WG lobes", str(design.lobes)], ["deformation model", html.escape(design.model)],
+            [f"radial deformation w0 [{MU}]", _fmt(design.w0, UM, 1)],
+            ["neutral radius r_m [mm]", _fmt(design.r_m)]]
+    names = {"ha": "addendum ha [mm]", "h": "tooth height h [mm]",
+             "ds": "rim half-thickness ds [mm]", "rho_a": "convex arc radius rho_a [mm]",
+             "rho_f": "concave arc radius rho_f [mm]", "la": "convex centre la [mm]",
+             "Xa": "convex centre Xa [mm]", "lf": "concave centre lf [mm]",
+             "Xf": "concave centre Xf [mm]", "hl": "common tangent hl [mm]"}
+    for k, lab in names.items():
+        rows.append([lab, _fmt(getattr(t, k))])
+    rows.append(["tangent angle delta_L [deg]", _fmt(math.degrees(t.delta_L), 1, 3)])
+    return rows
+
+
+def key_rows(report: dict, contact: list | None) -> list:
     s = report["summary"]
-    parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>gearcad check: "
-             f"{html.escape(report['name'])}</title><style>{CSS}</style></head><body>",
-             f"<h1>Meshing check: {html.escape(report['name'])}</h1>",
-             f"<p>CS from the <b>{html.escape(report['cs_principle'])}</b> principle; the FS "
-             f"moves by the exact kinematics. {report['settings']['angles']} WG angles over one "
-             f"lobe period, {report['settings']['teeth']} teeth, both flanks. Lengths in "
-             f"micrometres, angles in degrees.</p>"]
-    cls = "ok" if s["verdict"] == "pass" else "bad"
-    parts.append(f"<h2>Verdict: <span class='{cls}'>{html.escape(s['verdict_text'])}</span>"
-                 "</h2>")
-    parts.append(_table(["quantity", "value"], [
-        ["minimum clearance [um]", _fmt(s["min_clearance"], UM)],
-        ["maximum penetration [um]", _fmt(s["max_penetration"], UM)],
-        ["penetration tolerance [um] (fitted arcs' deviation from the conjugate)",
-         _fmt(s["penetration_tolerance"], UM)],
-        ["worst tooth / flank", f"{s['worst']['tooth']} / {s['worst']['flank']}"],
-        ["worst WG turn [deg]", _fmt(math.degrees(s["worst"]["theta"]), 1.0, 3)],
-        ["tooth pairs (tooth, angle, flank) interfering", str(s["interfering_pairs"])],
-        ["teeth in contact (min / max over the WG turn)",
-         f"{s['teeth_in_contact_min']} / {s['teeth_in_contact_max']}"],
-    ]))
-    parts.append("<h2>Backlash, WG still (teeth from the major axis)</h2>")
-    parts.append("<p>Normal clearance: minimum distance of the flank to the CS. Circumferential "
-                 "backlash: rotation of the tooth about the gear centre that closes the gap, "
-                 "times r_p1 (docs/theory.md section 6). Negative = interference.</p>")
-    parts.append(_table(["tooth", "phi [deg]", "right normal [um]", "right circ. [um]",
-                         "left normal [um]", "left circ. [um]"],
-                        [[r["tooth"], _fmt(math.degrees(r["phi"]), 1.0, 3),
-                          _fmt(r["clearance_right"], UM), _fmt(r["backlash_right"], UM),
-                          _fmt(r["clearance_left"], UM), _fmt(r["backlash_left"], UM)]
-                         for r in report["backlash"]]))
-    if report.get("coning"):
-        parts.append("<h2>Coning (linear, per face-width section)</h2>")
-        parts.append(_table(["section", "w0 factor", "w0 [um]", "min clearance [um]",
-                             "max penetration [um]", "interfering pairs", "worst tooth"],
-                            [[c["section"], _fmt(c["factor"], 1.0, 4), _fmt(c["w0"], UM, 2),
-                              _fmt(c["min_clearance"], UM), _fmt(c["max_penetration"], UM),
-                              c["interfering_pairs"], c["worst_tooth"]]
-                             for c in report["coning"]]))
-    m3 = report.get("mesh_3d")
-    if m3:
-        parts.append("<h2>3D mesh check (trimesh + python-fcl)</h2>")
-        parts.append(_table(["quantity", "value"], [
-            ["chord tolerance [um]", _fmt(m3["tolerance"], UM)],
+    rows = [[f"minimum clearance [{MU}]", f"{_fmt(s['min_clearance'], UM)} at {_where(s)}"],
+            [f"fit tolerance (allowed penetration) [{MU}]",
+             _fmt(s["penetration_tolerance"], UM)]]
+    bl = report.get("backlash_lobe")
+    if bl and bl.get("tooth"):
+        arr = {k: np.array([np.nan if x is None else x for x in v], float)
+               for k, v in bl.items()}
+        rng = backlash_ranges(arr)
+        for role in ("working", "idle"):
+            r, tt = rng[role + "_range"], rng[role + "_teeth"]
+            val = "&ndash;" if r is None else (f"{_fmt(r[0], UM, 3)} &hellip; {_fmt(r[1], UM, 3)}"
+                                               f" (teeth {tt[0]}&ndash;{tt[1]})")
+            rows.append([f"backlash, {role} flank ({rng[role]}) [{MU}]", val])
+    rows.append(["teeth in contact over the WG turn (min / max)",
+                 f"{s['teeth_in_contact_min']} / {s['teeth_in_contact_max']} of "
+                 f"{report['settings']['teeth']}"])
+    if contact:
+        p0 = max(c["p0_max_MPa"] for c in contact)
+        lam = min(c["film_ratio_min"] for c in contact)
+        rows.append(["maximum contact pressure p0 [MPa]", _fmt(p0, 1, 0)])
+        rows.append(["smallest film ratio h_min / Ra", _fmt(lam, 1, 2)])
+    return rows
+
+
+def mesh_3d_section(m3: dict) -> str:
+    rows = [[f"chord tolerance [{MU}]", _fmt(m3["tolerance"], UM)],
             ["tooth placements (pairs x 2 flanks)", str(m3["pairs"])],
             ["faces: FS half tooth / CS ring",
              f"{m3['faces']['fs_half_tooth']} / {m3['faces']['cs_ring']}"],
             ["3D collisions / 2D interferences",
              f"{m3['collisions_3d']} / {m3['interferences_2d']}"],
-            ["largest |3D - 2D| where clear [um]", _fmt(m3["max_clear_deviation"], UM)],
-            ["disagreements (all within the chord band unless listed as unexplained)",
-             f"{len(m3['disagreements'])} ({m3['unexplained']} unexplained)"],
-            ["time [s]", _fmt(m3["time_s"], 1.0, 2)]]))
-        if m3["disagreements"]:
-            parts.append(_table(["tooth", "WG turn [deg]", "flank", "2D [um]", "3D [um]", "why"],
-                                [[r["tooth"], _fmt(math.degrees(r["theta"]), 1.0, 3), r["flank"],
-                                  _fmt(r["clearance_2d"], UM), _fmt(r["clearance_3d"], UM),
-                                  html.escape(r["why"])] for r in m3["disagreements"][:40]]))
+            [f"largest |3D - 2D| where clear [{MU}]", _fmt(m3["max_clear_deviation"], UM)],
+            ["placements where 3D and 2D disagree",
+             f"{len(m3['disagreements'])} ({m3['unexplained']} not explained by the mesh "
+             "chords)"],
+            ["time [s]", _fmt(m3["time_s"], 1.0, 2)]]
+    out = [_table(["quantity", "value"], rows)]
+    dis = m3.get("disagreements") or []
+    if dis:
+        out.append("<p>Where the 3D mesh check and the exact 2D distance disagree on contact "
+                   "or clearance, and why (the meshes' flat triangles cut inside the true curved "
+                   "surfaces by up to the chord tolerance, so a placement the exact distance "
+                   "finds just clear can touch in 3D, and the other way round):</p>")
+        out.append(_table(["tooth", "WG turn [deg]", "flank", f"2D [{MU}]", f"3D [{MU}]",
+                           "reason"],
+                          [[r["tooth"], _fmt(math.degrees(r["theta"]), 1.0, 3), r["flank"],
+                            _fmt(r["clearance_2d"], UM), _fmt(r["clearance_3d"], UM),
+                            f"<span class='why'>{html.escape(plain_reason(r, m3))}</span>"]
+                           for r in dis[:60]]))
+        if len(dis) > 60:
+            out.append(f"<p>{len(dis) - 60} more in report.json.</p>")
+    return "".join(out)
+
+
+def plain_reason(r: dict, m3: dict) -> str:
+    """One plain sentence for a 2D/3D disagreement."""
+    tol = m3.get("tolerance", 0.0) * UM
+    c2, c3 = r.get("clearance_2d"), r.get("clearance_3d")
+    why = str(r.get("why", ""))
+    if c2 is None or c3 is None:
+        return why
+    d = abs(c3 - c2) * UM
+    band = 2 * tol
+    if "unexplained" in why.lower() or d > band + 1e-9:
+        return f"not explained: the two differ by {d:.3f} {MU}, more than twice the chord " \
+               f"tolerance ({band:.3f} {MU}); {why}"
+    return (f"the exact 2D clearance is {c2 * UM:+.3f} {MU}, within twice the chord tolerance "
+            f"({band:.3f} {MU}) of zero, where the mesh's flat facets decide contact")
+
+
+def write_html(path: Path, report: dict, figures: dict[str, Path], design=None,
+               contact: list | None = None, captions: dict | None = None) -> Path:
+    s = report["summary"]
+    cls, verdict, rule = _verdict(s)
+    name = html.escape(report["name"])
+    parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
+             f"<meta name='viewport' content='width=device-width, initial-scale=1'>"
+             f"<title>gearcad check: {name}</title><style>{CSS}</style></head><body>",
+             f"<h1>Meshing check: {name}</h1>",
+             f"<div class='verdict {cls}' id='verdict'>{html.escape(verdict)}</div>"]
+    if rule:
+        parts.append(f"<p><b>Rule:</b> {html.escape(rule)}</p>")
+    warnings = list(report.get("warnings") or [])
+    if warnings:
+        parts.append("<ul class='warn'>" + "".join(
+            f"<li>{html.escape(str(w if isinstance(w, str) else w.get('text', w)))}</li>"
+            for w in warnings) + "</ul>")
+    parts.append(f"<p>CS from the <b>{html.escape(report['cs_principle'])}</b> principle; the FS "
+                 f"moves by the exact kinematics. {report['settings']['angles']} WG angles over "
+                 f"one lobe period, {report['settings']['teeth']} teeth, both flanks. Lengths in "
+                 f"{MU} unless marked, angles in degrees.</p>")
+    grid = ["<div class='grid'>"]
+    grid.append("<div><h2>Key figures</h2>" + _table(["quantity", "value"],
+                                                      key_rows(report, contact)) + "</div>")
+    if design is not None:
+        grid.append("<div><h2>Design inputs</h2>" + _table(["input", "value"],
+                                                           design_rows(design)) + "</div>")
+    grid.append("</div>")
+    parts.append("".join(grid))
     parts.append("<h2>Figures</h2>")
-    for name, p in figures.items():
+    captions = captions or {}
+    for key, p in figures.items():
         data = base64.b64encode(Path(p).read_bytes()).decode("ascii")
         fname = Path(p).name
-        parts.append(f"<figure id='{html.escape(name)}'><img alt='{html.escape(fname)}' "
+        parts.append(f"<figure id='{html.escape(key)}'><img alt='{html.escape(fname)}' "
                      f"src='data:image/png;base64,{data}'><figcaption>{html.escape(fname)}: "
-                     f"{html.escape(FIGURE_TITLES.get(name, name))}</figcaption></figure>")
+                     f"{html.escape(captions.get(key, FIGURE_TITLES.get(key, key)))}"
+                     f"</figcaption></figure>")
+    parts.append("<h2>Details</h2>")
+    parts.append(_details("Summary numbers", _table(["quantity", "value"], [
+        [f"minimum clearance [{MU}]", _fmt(s["min_clearance"], UM)],
+        [f"maximum penetration [{MU}]", _fmt(s["max_penetration"], UM)],
+        [f"fit tolerance [{MU}] (fitted CS arcs' largest deviation from the exact conjugate)",
+         _fmt(s["penetration_tolerance"], UM)],
+        ["where", _where(s)],
+        ["(tooth, WG angle, flank) cells with any penetration",
+         f"{s['interfering_pairs']} (all within the fit tolerance)"
+         if s.get("interfering_pairs_beyond_tolerance", 1) == 0 else str(s["interfering_pairs"])],
+        ["cells with penetration beyond the fit tolerance",
+         str(s.get("interfering_pairs_beyond_tolerance", "&ndash;"))]])))
+    parts.append(_details("Backlash per tooth, WG still (teeth from the major axis)",
+                          "<p>Normal clearance: minimum distance of the flank to the CS. "
+                          "Circumferential backlash: rotation of the tooth about the gear "
+                          "centre that closes the gap, times r_p1. Negative: interference.</p>"
+                          + _table(["tooth", "phi [deg]", f"right normal [{MU}]",
+                                    f"right circ. [{MU}]", f"left normal [{MU}]",
+                                    f"left circ. [{MU}]"],
+                                   [[r["tooth"], _fmt(math.degrees(r["phi"]), 1.0, 3),
+                                     _fmt(r["clearance_right"], UM), _fmt(r["backlash_right"], UM),
+                                     _fmt(r["clearance_left"], UM), _fmt(r["backlash_left"], UM)]
+                                    for r in report["backlash"]])))
+    if report.get("coning"):
+        cv = s.get("coning_verdict") or s.get("coning")
+        head = "Coning: the face width sections (linear cup model)"
+        inner = ""
+        if isinstance(cv, dict) and cv.get("text"):
+            inner += f"<p>{html.escape(str(cv['text']))}</p>"
+        elif isinstance(cv, str):
+            inner += f"<p>{html.escape(cv)}</p>"
+        inner += _table(["section", "w0 factor", f"w0 [{MU}]", f"min clearance [{MU}]",
+                         f"max penetration [{MU}]", "cells with penetration", "worst tooth"],
+                        [[c["section"], _fmt(c["factor"], 1.0, 4), _fmt(c["w0"], UM, 2),
+                          _fmt(c["min_clearance"], UM), _fmt(c["max_penetration"], UM),
+                          c["interfering_pairs"], c["worst_tooth"]] for c in report["coning"]])
+        parts.append(_details(head, inner))
+    m3 = report.get("mesh_3d")
+    if m3:
+        st = s.get("confirmation_3d") or s.get("mesh_3d_status")
+        inner = f"<p>{html.escape(str(st))}</p>" if st else ""
+        parts.append(_details("3D confirmation (trimesh + python-fcl) and the 2D/3D comparison",
+                              inner + mesh_3d_section(m3)))
     parts.append("</body></html>")
     return outputs.write_text(path, "\n".join(parts))
 
 
 FIGURE_TITLES = {
-    "backlash": "backlash per tooth, both flanks (WG still)",
-    "interference_map": "interference map: clearance by tooth and WG angle",
-    "trajectories": "trajectories of the tip corners and the origin over a quarter WG turn, "
-                    "with the conjugate region",
+    "backlash": "backlash per tooth with the WG still: working flank (linear, teeth in mesh) "
+                "and idle flank",
+    "interference_map": "clearance by tooth and WG angle, diverging scale centred on 0 "
+                        "(red: penetration), fit tolerance dashed, worst cell circled",
+    "trajectories": "paths of the tip corners and the tooth origin in the CS frame, with the "
+                    "conjugate points",
     "contact": "teeth in contact against the WG angle",
 }
