@@ -149,9 +149,7 @@ def figure_map(theta, teeth, clearance, title: str, tolerance: float = 0.0, wors
 
     c = np.asarray(clearance, float) * UM
     lo, hi = map_limits(clearance, tolerance, clear)
-    cmap = plt.get_cmap("RdBu").copy()
-    cmap.set_over("0.85")
-    cmap.set_under("black")
+    cmap = plt.get_cmap("RdBu").with_extremes(over="0.85", under="black")
     fig, ax = plt.subplots(figsize=(8.5, 5.2))
     deg = np.degrees(theta)
     im = ax.pcolormesh(deg, teeth, c, cmap=cmap, norm=TwoSlopeNorm(0.0, lo, hi),

@@ -24,6 +24,11 @@ def _figure(*args, **kw):
 
 
 def plot_analysis(a: ConjugateAnalysis, path) -> None:
+    """The conjugate plot of :func:`figure_analysis`, saved as PNG."""
+    save_figure(figure_analysis(a), path, dpi=130)
+
+
+def figure_analysis(a: ConjugateAnalysis):
     """Three panels: the FS tooth at the major axis with the conjugate points by branch and the
     fitted CS arcs (S2); the s-phi1 root diagram; the fitted flank's deviation from the exact
     conjugate points."""
@@ -95,4 +100,4 @@ def plot_analysis(a: ConjugateAnalysis, path) -> None:
              "contact: a solution covered by another position of the tooth or outside the CS "
              "root and tip circles.", fontsize=8, wrap=True)
     fig.tight_layout(rect=(0, 0.05, 1, 1))
-    save_figure(fig, path, dpi=130)
+    return fig
