@@ -280,18 +280,39 @@ figcaption{font-size:0.9em;color:#444}
 border:1px solid #c77}.verdict.warn{background:#fff6e0;border:1px solid #cb7}
 .grid{display:flex;flex-wrap:wrap;gap:1.5em}.grid>div{flex:1 1 300px;min-width:0}
 .why{text-align:left;max-width:32em}
+table.key td:first-child{white-space:nowrap}table.key td:last-child{text-align:left}
+table.inputs td:nth-child(3),table.inputs th:nth-child(3){border-left:2px solid #999;text-align:left}
 details{margin:0.6em 0;border:1px solid #ddd;border-radius:4px;padding:0.3em 0.7em}
 summary{cursor:pointer;font-weight:600}
 ul.warn li{color:#850}"""
 
 
 def _verdict(s: dict) -> tuple[str, str, str]:
-    """(class, headline sentence, rule) from the summary, tolerant of older reports."""
+    """(class, headline sentence, rule) from the summary, tolerant of reports without a
+    ``rule`` (then the sentence is made here from the numbers)."""
     v = str(s.get("verdict", ""))
-    text = s.get("verdict_text") or v
     ok = v in ("pass", "meshes", "ok")
     cls = "ok" if ok else ("warn" if v in ("marginal", "warning", "unconfirmed") else "bad")
-    return cls, str(text), str(s.get("rule", ""))
+    rule = str(s.get("rule", "") or "")
+    text = str(s.get("verdict_text") or v)
+    if not rule and "min_clearance" in s:
+        pen, tol = s["max_penetration"] * UM, s["penetration_tolerance"] * UM
+        w = s.get("worst") or {}
+        where = (f"tooth {w.get('tooth')}, {w.get('flank')} flank, WG turn "
+                 f"{math.degrees(w.get('theta', 0.0)):.1f}\u00b0") if w else ""
+        if pen <= 0:
+            text = f"Meshes: every tooth clears the CS; the smallest clearance is " \
+                   f"{s['min_clearance'] * UM:.3f} {MU} ({where})."
+        elif ok:
+            text = (f"Meshes: the deepest penetration, {pen:.3f} {MU} at {where}, is within "
+                    f"the fit tolerance of {tol:.3f} {MU}.")
+        else:
+            text = (f"Interference: {pen:.3f} {MU} deep at {where}, beyond the fit tolerance "
+                    f"of {tol:.3f} {MU}.")
+        rule = (f"the design meshes when no FS tooth penetrates the CS by more than the fitted "
+                f"CS arcs' largest deviation from the exact conjugate ({tol:.3f} {MU}), "
+                f"over every tooth and WG angle of the 2D check")
+    return cls, text, rule
 
 
 def _where(s: dict) -> str:
@@ -322,9 +343,10 @@ def design_rows(design) -> list:
 
 def key_rows(report: dict, contact: list | None) -> list:
     s = report["summary"]
-    rows = [[f"minimum clearance [{MU}]", f"{_fmt(s['min_clearance'], UM)} at {_where(s)}"],
+    rows = [[f"minimum clearance [{MU}]",
+             f"{_fmt(s['min_clearance'], UM, 3)} at {_where(s)}"],
             [f"fit tolerance (allowed penetration) [{MU}]",
-             _fmt(s["penetration_tolerance"], UM)]]
+             _fmt(s["penetration_tolerance"], UM, 3)]]
     bl = report.get("backlash_lobe")
     if bl and bl.get("tooth"):
         arr = {k: np.array([np.nan if x is None else x for x in v], float)
@@ -413,14 +435,14 @@ def write_html(path: Path, report: dict, figures: dict[str, Path], design=None,
                  f"moves by the exact kinematics. {report['settings']['angles']} WG angles over "
                  f"one lobe period, {report['settings']['teeth']} teeth, both flanks. Lengths in "
                  f"{MU} unless marked, angles in degrees.</p>")
-    grid = ["<div class='grid'>"]
-    grid.append("<div><h2>Key figures</h2>" + _table(["quantity", "value"],
-                                                      key_rows(report, contact)) + "</div>")
+    parts.append("<h2>Key figures</h2>" + _table(["quantity", "value"],
+                                                  key_rows(report, contact), "key"))
     if design is not None:
-        grid.append("<div><h2>Design inputs</h2>" + _table(["input", "value"],
-                                                           design_rows(design)) + "</div>")
-    grid.append("</div>")
-    parts.append("".join(grid))
+        rows = design_rows(design)
+        half = (len(rows) + 1) // 2
+        pairs = [a + b for a, b in zip(rows[:half], rows[half:] + [["", ""]])]
+        parts.append("<h2>Design inputs</h2>" + _table(["input", "value", "input", "value"],
+                                                       pairs, "inputs"))
     parts.append("<h2>Figures</h2>")
     captions = captions or {}
     for key, p in figures.items():
