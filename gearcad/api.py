@@ -98,6 +98,14 @@ class Parts:
         return build_all(self.design, self.analysis, out_dir, formats, stl_tolerance,
                          progress=progress, built=built)
 
+    def assembled(self):
+        """The assembly as it runs at WG angle 0: the FS rim deformed by the WG with every
+        tooth placed by the exact kinematics, in mesh with the CS, around the cam and bearing
+        (:class:`gearcad.solids.assembled.MeshingAssembly`; ``write_meshing`` exports it)."""
+        from gearcad.solids.assembled import meshing_assembly
+
+        return meshing_assembly(self.analysis, self.dims, self.shapes())
+
     def to_cadquery(self) -> dict[str, Any]:
         """The same OCCT shapes as ``cadquery.Workplane`` objects (needs ``gearcad[cadquery]``)."""
         from gearcad.solids.cadquery_interop import to_workplanes

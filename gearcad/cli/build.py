@@ -29,6 +29,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--exact-spline", action="store_true",
                    help="CS flanks as splines through the exact conjugate points")
     p.add_argument("--samples", type=int, default=1001, help="flank samples of the analysis")
+    p.add_argument("--assembled", action="store_true",
+                   help="also write the assembly as it runs at WG angle 0 (FS rim deformed, "
+                        "teeth in mesh): assembly_meshing.step and assembly_meshing.glb")
 
 
 
@@ -46,5 +49,18 @@ def run(args) -> int:
     analysis = analyze(design, principle=args.principle, samples=args.samples)
     print(f"analysis ({args.principle}): {time.perf_counter() - t:.2f} s; CS arc gap "
           f"{analysis.cs.gap * 1e3:.3f} um ({analysis.cs.gap_kind})")
-    build_all(design, analysis, Path(args.out) / design.name, formats, args.stl_tolerance)
+    out = Path(args.out) / design.name
+    if not args.assembled:
+        build_all(design, analysis, out, formats, args.stl_tolerance)
+        return 0
+    from gearcad.solids.assembled import meshing_assembly, write_meshing
+    from gearcad.solids.build import make_parts
+
+    built = make_parts(design, analysis)
+    build_all(design, analysis, out, formats, args.stl_tolerance, built=built)
+    t = time.perf_counter()
+    asm = meshing_assembly(analysis, built[0], built[1])
+    files = write_meshing(asm, out)
+    print(f"meshing assembly (WG angle 0; {asm.TRANSITION}): "
+          + ", ".join(str(p) for p in files.values()) + f", {time.perf_counter() - t:.2f} s")
     return 0

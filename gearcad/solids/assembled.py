@@ -17,6 +17,7 @@ model), which this assembly does not draw.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -188,3 +189,85 @@ def kernel_distances(rim, cs, design, teeth) -> dict[int, float]:
             raise BuildError(f"BRepExtrema failed on tooth {i}")
         out[int(i)] = float(dss.Value())
     return out
+
+
+def round_body(dims):
+    """The FS wall, diaphragm and hub above the rim (z = face width .. length), round as
+    manufactured, with the bolt holes."""
+    from gearcad.solids.parts import _fs_body_profile, bolt_centers
+
+    f = dims.flexspline
+    with K.kernel_step("meshing assembly: flexspline body"):
+        body = K.single_solid(K.revolve(K.xz_profile_face(_fs_body_profile(f))),
+                              "flexspline body")
+        if f.bolt_count:
+            tools = K.cylinders(bolt_centers(f.bolt_count, f.bolt_circle_diameter),
+                                f.bolt_hole_diameter / 2, f.length - f.hub_thickness - 1.0,
+                                f.hub_thickness + 2.0)
+            body = K.single_solid(K.cut(body, tools), "flexspline body")
+    K.check_valid(body, "flexspline body")
+    return body
+
+
+@dataclass(frozen=True)
+class MeshingAssembly:
+    """The parts as they run at WG angle 0 (OCCT shapes and build123d objects)."""
+
+    rim: object                  # deformed toothed rim, TopoDS_Solid
+    rim_volume: float            # mm^3
+    body: object                 # round wall, diaphragm and hub above the rim
+    circular_spline: object      # build123d part
+    wave_generator: object       # build123d Compound of cam (and bearing ring)
+    compound: object             # build123d Compound with names and colours
+
+    TRANSITION = ("the toothed rim (z = 0 .. face width) is deformed as it runs; the wall, "
+                  "diaphragm and hub above it are drawn round, as manufactured (the running "
+                  "wall carries the deformation into the round diaphragm: coning, not drawn)")
+
+
+def meshing_assembly(analysis, dims, parts) -> MeshingAssembly:
+    """The meshing assembly from the built parts (``gearcad.solids.parts.build_parts``)."""
+    from build123d import Compound, Solid
+
+    from gearcad.solids.parts import COLORS
+
+    rim, vol = deformed_rim(analysis, dims)
+    body = round_body(dims)
+    fs_rim = Solid(rim)
+    fs_rim.label, fs_rim.color = "flexspline_rim_deformed", COLORS["flexspline"]
+    fs_body = Solid(body)
+    fs_body.label, fs_body.color = "flexspline_body_round", COLORS["flexspline"]
+    fs = Compound(children=[fs_rim, fs_body], label="flexspline_running")
+    fs.color = COLORS["flexspline"]
+    kids = [fs, parts["circular_spline"], parts["wave_generator"]]
+    comp = Compound(children=kids, label="harmonic_drive_meshing")
+    return MeshingAssembly(rim=rim, rim_volume=vol, body=body,
+                           circular_spline=parts["circular_spline"],
+                           wave_generator=parts["wave_generator"], compound=comp)
+
+
+GLB_TOLERANCE = 2e-3   # mm, chord error of the glTF meshes (a viewing file)
+
+
+def write_meshing(asm: MeshingAssembly, out_dir) -> dict:
+    """``assembly_meshing.step`` and ``assembly_meshing.glb`` into ``out_dir`` (each written
+    atomically); returns {name: Path}."""
+    from pathlib import Path
+
+    from build123d import export_gltf
+
+    from gearcad.core.outputs import atomic_path
+    from gearcad.solids.export import export_step
+
+    out_dir = Path(out_dir)
+    step = export_step(asm.compound, out_dir / "assembly_meshing.step", pcurves=False)
+    glb = out_dir / "assembly_meshing.glb"
+    with atomic_path(glb) as tmp:
+        tmp = Path(tmp)
+        path = tmp.with_suffix(".glb") if tmp.suffix != ".glb" else tmp
+        if not export_gltf(asm.compound, str(path), binary=True,
+                           linear_deflection=GLB_TOLERANCE, angular_deflection=0.2):
+            raise BuildError("assembly_meshing.glb: the glTF writer failed")
+        if path != tmp:
+            path.replace(tmp)
+    return {"assembly_meshing.step": step, "assembly_meshing.glb": glb}
