@@ -385,6 +385,19 @@ class Sweep:
         return np.minimum(self.right, self.left)
 
 
+def lobe_min_clearance(profile, cs, design, n: int = 361) -> float:
+    """Smallest signed clearance (mm) of an FS tooth ``profile`` of ``design`` against the CS
+    flank ``cs`` over one lobe, both flanks, exact motion: every tooth passes through these
+    positions, so this is the whole gear's (for example a toleranced FS against the nominal
+    CS)."""
+    from gearcad.core.kinematics import make_kinematics
+
+    engine = ClearanceEngine(profile, cs, make_kinematics(design, "exact"))
+    lo, hi = engine.kin.lobe
+    right, left = engine.clearance(np.linspace(lo, hi, n, endpoint=False))
+    return float(min(right.min(), left.min()))
+
+
 def sweep(engine: ClearanceEngine, angles: int = 181, teeth=None) -> Sweep:
     d = engine.design
     teeth = np.arange(d.z1) if teeth is None else np.asarray(teeth)

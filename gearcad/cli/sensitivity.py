@@ -25,8 +25,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args) -> int:
     design = load_design(args.template)
+    from gearcad.checks.clearance import lobe_min_clearance
+
+    def min_clearance(nominal, a):   # the toleranced FS against the nominal CS
+        return {"min_clearance": lobe_min_clearance(a.profile, nominal.cs, a.design)}
+
     s = sensitivity(design, args.principle, args.samples, monte_carlo=args.monte_carlo,
-                    seed=args.seed, progress=lambda m: print(m, flush=True))
+                    seed=args.seed, progress=lambda m: print(m, flush=True),
+                    measure=min_clearance)
     print(table(s))
     if args.json:
         outputs.write_json(args.json, s.as_dict())
