@@ -18,8 +18,8 @@ from gearcad.core.geometry2d import chain_points
 from gearcad.pictures.conjugate import figure_analysis
 
 UNIT = re.compile(r"\[([^\]]+)\]")
-#: axis labels that name a count or an index, not a quantity with a unit
-COUNTS = ("FS tooth", "teeth with")
+#: axis labels that name a count, an index or a list of parameters, not a quantity with a unit
+COUNTS = ("FS tooth", "teeth with", "draws")
 
 
 @pytest.fixture(scope="module", params=["reference", "three-lobe"])
@@ -139,4 +139,31 @@ def test_conjugate_plot(checked):
     for ax in fig.axes[:2]:
         leg = ax.get_legend()
         assert leg.get_window_extent().y1 <= ax.get_window_extent().y0 + 1
+    fig.clf()
+
+
+def test_sensitivity_tornado_sorted_and_histogram(reference_design):
+    from gearcad.checks.clearance import lobe_min_clearance
+    from gearcad.engineering.sensitivity import sensitivity
+    from gearcad.engineering.sensitivity_report import figure
+
+    def measure(nom, a):
+        return {"min_clearance": lobe_min_clearance(a.profile, nom.cs, a.design, 181)}
+
+    tol = {"rho_a": 2e-3, "la": 2e-3, "ha": 2e-3, "hl": 2e-3}
+    s = sensitivity(reference_design, samples=201, tolerances=tol, monte_carlo=16,
+                    measure=measure)
+    fig = figure(s)
+    check_axes(fig, 4)
+    for ax in fig.axes[:3]:
+        labels = [t.get_text().split()[0] for t in ax.get_yticklabels()]
+        key = {0: "min_clearance", 1: "concave_exact_shift", 2: "convex_exact_shift"}[
+            fig.axes.index(ax)]
+        size = [abs(s.effect[n][key]) for n in labels]
+        assert size == sorted(size)                   # widest bar on top
+    hist = fig.axes[3]
+    assert sum(p.get_height() for p in hist.patches) == s.monte_carlo["min_clearance"]["n"]
+    assert "draws" in hist.get_ylabel()
+    texts = " ".join(_texts(fig))
+    assert "toward interference" in texts and "toward clearance" in texts
     fig.clf()

@@ -136,18 +136,25 @@ class Sensitivity:
 
 def sensitivity(design: Design, principle: str = "exact", samples: int = 401,
                 tolerances: dict | None = None, monte_carlo: int = 0, seed: int = 1,
-                progress=None) -> Sensitivity:
+                progress=None, measure=None) -> Sensitivity:
+    """Central differences over ``tolerances`` and (``monte_carlo``) uniform draws within
+    them. ``measure(nominal, perturbed)``: more outputs (a dict) of each perturbed analysis,
+    for example the toleranced FS's minimum clearance against the nominal CS."""
     tol = dict(tolerances_from_design(design) if tolerances is None else tolerances)
     nominal = analyze(design, principle, "envelope", samples)
-    base = _outputs(nominal, nominal)
+
+    def outputs_of(nom, a):
+        return {**_outputs(nom, a), **(measure(nom, a) if measure is not None else {})}
+
+    base = outputs_of(nominal, nominal)
     deriv, effect, failed = {}, {}, {}
     for k, (name, step) in enumerate(tol.items(), 1):
         if progress:
             progress(f"  [{k}/{len(tol)}] {name} +- {step:g}")
         try:
-            hi = _outputs(nominal, analyze(perturbed(design, **{name: step}), principle,
+            hi = outputs_of(nominal, analyze(perturbed(design, **{name: step}), principle,
                                            "envelope", samples))
-            lo = _outputs(nominal, analyze(perturbed(design, **{name: -step}), principle,
+            lo = outputs_of(nominal, analyze(perturbed(design, **{name: -step}), principle,
                                            "envelope", samples))
         except GearcadError as exc:
             failed[name] = str(exc)
@@ -161,7 +168,7 @@ def sensitivity(design: Design, principle: str = "exact", samples: int = 401,
         for i in range(monte_carlo):
             delta = {n: rng.uniform(-s, s) for n, s in tol.items()}
             try:
-                rows.append(_outputs(nominal, analyze(perturbed(design, **delta), principle,
+                rows.append(outputs_of(nominal, analyze(perturbed(design, **delta), principle,
                                                       "envelope", samples)))
             except GearcadError:  # a drawn design may not mesh: counted below
                 pass
@@ -171,7 +178,8 @@ def sensitivity(design: Design, principle: str = "exact", samples: int = 401,
             v = np.array([r[o] for r in rows], dtype=float)
             v = v[np.isfinite(v)]
             mc[o] = ({"mean": float(v.mean()), "std": float(v.std(ddof=1)) if v.size > 1 else 0.0,
-                      "min": float(v.min()), "max": float(v.max()), "n": int(v.size)}
+                      "min": float(v.min()), "max": float(v.max()), "n": int(v.size),
+                      "values": v.tolist()}
                      if v.size else {"n": 0})
         mc["failed"] = monte_carlo - len(rows)
     return Sensitivity(nominal=base, tolerances=tol, derivatives=deriv, effect=effect,
