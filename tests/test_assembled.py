@@ -114,3 +114,6 @@ def test_meshing_files(built, tmp_path):
     assert max(abs(lo[0]), hi[0], abs(lo[1]), hi[1]) == pytest.approx(r_out, rel=1e-2)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["assembly_meshing.glb",
                                                           "assembly_meshing.step"]
+    # the parts themselves stay unparented (the meshing assembly holds copies)
+    assert parts["circular_spline"].parent is None and parts["wave_generator"].cam.parent \
+        is parts["wave_generator"]

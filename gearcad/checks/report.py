@@ -10,6 +10,7 @@ from __future__ import annotations
 import base64
 import html
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -287,12 +288,23 @@ summary{cursor:pointer;font-weight:600}
 ul.warn li{color:#850}"""
 
 
+def micro(text: str) -> str:
+    """Micrometres written µm (texts made elsewhere may say um)."""
+    return re.sub(r"(?<=[\d)]) ?um\b", " \u00b5m", str(text))
+
+
 def _verdict(s: dict) -> tuple[str, str, str]:
     """(class, headline sentence, rule) from the summary, tolerant of reports without a
-    ``rule`` (then the sentence is made here from the numbers)."""
+    ``rule`` (then the sentence is made here from the numbers). Amber where the verdict passes
+    but a coning section interferes or the 3D check disagrees: never green beside numbers that
+    say otherwise."""
     v = str(s.get("verdict", ""))
     ok = v in ("pass", "meshes", "ok")
     cls = "ok" if ok else ("warn" if v in ("marginal", "warning", "unconfirmed") else "bad")
+    if ok and (s.get("coning_verdict") == "interference"
+               or "disagree" in str(s.get("mesh_3d", ""))
+               or s.get("interfering_pairs_beyond_tolerance", 0)):
+        cls = "warn"
     rule = str(s.get("rule", "") or "")
     text = str(s.get("verdict_text") or v)
     if not rule and "min_clearance" in s:
@@ -312,7 +324,20 @@ def _verdict(s: dict) -> tuple[str, str, str]:
         rule = (f"the design meshes when no FS tooth penetrates the CS by more than the fitted "
                 f"CS arcs' largest deviation from the exact conjugate ({tol:.3f} {MU}), "
                 f"over every tooth and WG angle of the 2D check")
-    return cls, text, rule
+    return cls, micro(text), micro(rule)
+
+
+def verdict_lines(s: dict) -> list[str]:
+    """The parts of the verdict, each one line: the design at w0, the coning sections, 3D."""
+    out = []
+    if s.get("design_verdict_text"):
+        out.append(f"Design at w0 (2D, exact): {s['design_verdict_text']}")
+    if s.get("coning_verdict_text"):
+        where = "in the verdict" if s.get("coning_in_verdict") else "not in the verdict"
+        out.append(f"Coning sections ({where}): {s['coning_verdict_text']}")
+    if s.get("mesh_3d"):
+        out.append(f"3D confirmation: {s['mesh_3d']}")
+    return [micro(x) for x in out]
 
 
 def _where(s: dict) -> str:
@@ -424,12 +449,16 @@ def write_html(path: Path, report: dict, figures: dict[str, Path], design=None,
              f"<title>gearcad check: {name}</title><style>{CSS}</style></head><body>",
              f"<h1>Meshing check: {name}</h1>",
              f"<div class='verdict {cls}' id='verdict'>{html.escape(verdict)}</div>"]
+    lines = verdict_lines(s)
+    if lines:
+        parts.append("<ul class='verdicts'>" + "".join(f"<li>{html.escape(x)}</li>"
+                                                       for x in lines) + "</ul>")
     if rule:
         parts.append(f"<p><b>Rule:</b> {html.escape(rule)}</p>")
     warnings = list(report.get("warnings") or [])
     if warnings:
         parts.append("<ul class='warn'>" + "".join(
-            f"<li>{html.escape(str(w if isinstance(w, str) else w.get('text', w)))}</li>"
+            f"<li>{html.escape(micro(w if isinstance(w, str) else w.get('text', w)))}</li>"
             for w in warnings) + "</ul>")
     parts.append(f"<p>CS from the <b>{html.escape(report['cs_principle'])}</b> principle; the FS "
                  f"moves by the exact kinematics. {report['settings']['angles']} WG angles over "
@@ -476,13 +505,10 @@ def write_html(path: Path, report: dict, figures: dict[str, Path], design=None,
                                      _fmt(r["clearance_left"], UM), _fmt(r["backlash_left"], UM)]
                                     for r in report["backlash"]])))
     if report.get("coning"):
-        cv = s.get("coning_verdict") or s.get("coning")
         head = "Coning: the face width sections (linear cup model)"
         inner = ""
-        if isinstance(cv, dict) and cv.get("text"):
-            inner += f"<p>{html.escape(str(cv['text']))}</p>"
-        elif isinstance(cv, str):
-            inner += f"<p>{html.escape(cv)}</p>"
+        if s.get("coning_verdict_text"):
+            inner += f"<p>{html.escape(micro(s['coning_verdict_text']))}</p>"
         inner += _table(["section", "w0 factor", f"w0 [{MU}]", f"min clearance [{MU}]",
                          f"max penetration [{MU}]", "cells with penetration", "worst tooth"],
                         [[c["section"], _fmt(c["factor"], 1.0, 4), _fmt(c["w0"], UM, 2),
@@ -491,8 +517,8 @@ def write_html(path: Path, report: dict, figures: dict[str, Path], design=None,
         parts.append(_details(head, inner))
     m3 = report.get("mesh_3d")
     if m3:
-        st = s.get("confirmation_3d") or s.get("mesh_3d_status")
-        inner = f"<p>{html.escape(str(st))}</p>" if st else ""
+        st = s.get("mesh_3d")
+        inner = f"<p>{html.escape(micro(st))}</p>" if isinstance(st, str) and st else ""
         parts.append(_details("3D confirmation (trimesh + python-fcl) and the 2D/3D comparison",
                               inner + mesh_3d_section(m3)))
     parts.append("</body></html>")

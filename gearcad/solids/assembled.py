@@ -16,6 +16,7 @@ model), which this assembly does not draw.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -239,11 +240,15 @@ def meshing_assembly(analysis, dims, parts) -> MeshingAssembly:
     fs_body.label, fs_body.color = "flexspline_body_round", COLORS["flexspline"]
     fs = Compound(children=[fs_rim, fs_body], label="flexspline_running")
     fs.color = COLORS["flexspline"]
-    kids = [fs, parts["circular_spline"], parts["wave_generator"]]
-    comp = Compound(children=kids, label="harmonic_drive_meshing")
-    return MeshingAssembly(rim=rim, rim_volume=vol, body=body,
-                           circular_spline=parts["circular_spline"],
-                           wave_generator=parts["wave_generator"], compound=comp)
+    # copies: a build123d object has one parent, and the parts stay in their own assembly
+    cs = copy.copy(parts["circular_spline"])
+    wg_in = parts["wave_generator"]
+    wg = Compound(children=[copy.copy(k) for k in (wg_in.cam, getattr(wg_in, "bearing", None))
+                            if k is not None], label="wave_generator")
+    wg.color = COLORS["wave_generator"]
+    comp = Compound(children=[fs, cs, wg], label="harmonic_drive_meshing")
+    return MeshingAssembly(rim=rim, rim_volume=vol, body=body, circular_spline=cs,
+                           wave_generator=wg, compound=comp)
 
 
 GLB_TOLERANCE = 2e-3   # mm, chord error of the glTF meshes (a viewing file)
