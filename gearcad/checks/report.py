@@ -281,7 +281,7 @@ figcaption{font-size:0.9em;color:#444}
 border:1px solid #c77}.verdict.warn{background:#fff6e0;border:1px solid #cb7}
 .grid{display:flex;flex-wrap:wrap;gap:1.5em}.grid>div{flex:1 1 300px;min-width:0}
 .why{text-align:left;max-width:32em}
-table.key td:first-child{white-space:nowrap}table.key td:last-child{text-align:left}
+table.key td:first-child{white-space:nowrap}table.key td:last-child,table.key th:last-child{text-align:left}
 table.inputs td:nth-child(3),table.inputs th:nth-child(3){border-left:2px solid #999;text-align:left}
 details{margin:0.6em 0;border:1px solid #ddd;border-radius:4px;padding:0.3em 0.7em}
 summary{cursor:pointer;font-weight:600}
