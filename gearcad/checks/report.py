@@ -408,10 +408,14 @@ def mesh_3d_section(m3: dict) -> str:
     out = [_table(["quantity", "value"], rows)]
     dis = m3.get("disagreements") or []
     if dis:
-        out.append("<p>Where the 3D mesh check and the exact 2D distance disagree on contact "
-                   "or clearance, and why (the meshes' flat triangles cut inside the true curved "
-                   "surfaces by up to the chord tolerance, so a placement the exact distance "
-                   "finds just clear can touch in 3D, and the other way round):</p>")
+        band = m3.get("band", 2 * m3.get("tolerance", 0.0)) * UM
+        out.append("<p>Where the 3D mesh check and the exact 2D distance disagree on whether a "
+                   "tooth touches, and why. The meshes' flat triangles lie up to the chord "
+                   f"tolerance inside the true curved flanks, so where the exact 2D clearance "
+                   f"is within &plusmn;{band:.3f} {MU} of zero (twice the chord tolerance) the "
+                   "facets, not the flanks, decide contact: such a disagreement is expected "
+                   "and says nothing about the design. Any other is listed as not explained."
+                   "</p>")
         out.append(_table(["tooth", "WG turn [deg]", "flank", f"2D [{MU}]", f"3D [{MU}]",
                            "reason"],
                           [[r["tooth"], _fmt(math.degrees(r["theta"]), 1.0, 3), r["flank"],
@@ -425,18 +429,16 @@ def mesh_3d_section(m3: dict) -> str:
 
 def plain_reason(r: dict, m3: dict) -> str:
     """One plain sentence for a 2D/3D disagreement."""
-    tol = m3.get("tolerance", 0.0) * UM
+    band = m3.get("band", 2 * m3.get("tolerance", 0.0)) * UM
     c2, c3 = r.get("clearance_2d"), r.get("clearance_3d")
     why = str(r.get("why", ""))
     if c2 is None or c3 is None:
-        return why
-    d = abs(c3 - c2) * UM
-    band = 2 * tol
-    if "unexplained" in why.lower() or d > band + 1e-9:
-        return f"not explained: the two differ by {d:.3f} {MU}, more than twice the chord " \
-               f"tolerance ({band:.3f} {MU}); {why}"
-    return (f"the exact 2D clearance is {c2 * UM:+.3f} {MU}, within twice the chord tolerance "
-            f"({band:.3f} {MU}) of zero, where the mesh's flat facets decide contact")
+        return micro(why)
+    c2, c3 = c2 * UM, c3 * UM
+    if "unexplained" in why.lower() or abs(c2) > band + 1e-12:
+        return (f"Not explained by the mesh: the exact 2D clearance is {c2:+.3f} {MU}, the 3D "
+                f"check finds {c3:+.3f} {MU} ({micro(why)}).")
+    return (f"2D within \u00b1{band:.3f} {MU} of zero: the mesh facets decide")
 
 
 def write_html(path: Path, report: dict, figures: dict[str, Path], design=None,
