@@ -47,8 +47,8 @@ def report(reference_design, exact_analysis, tmp_path_factory):
 def test_report_files(report):
     d = Path(report["paths"]["dir"])
     names = sorted(p.name for p in d.iterdir())
-    assert names == ["backlash.png", "contact.png", "interference_map.png", "report.html",
-                     "report.json", "trajectories.png"]
+    assert names == ["backlash.png", "contact.png", "interference_map.png", "mesh.png",
+                     "report.html", "report.json", "trajectories.png"]
     data = json.loads((d / "report.json").read_text(),
                       parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
     assert len(data["map"]["clearance_right"]) == 160
@@ -74,7 +74,7 @@ def test_html_opens_and_names_every_figure(report):
         assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
         assert img["alt"] in pngs and cap.startswith(img["alt"])
         embedded.add(img["alt"])
-    assert len(p.images) == len(p.captions) == 4
+    assert len(p.images) == len(p.captions) == 5
     assert embedded == pngs
 
 

@@ -167,3 +167,20 @@ def test_sensitivity_tornado_sorted_and_histogram(reference_design):
     texts = " ".join(_texts(fig))
     assert "toward interference" in texts and "toward clearance" in texts
     fig.clf()
+
+
+def test_teeth_in_mesh_at_the_major_axis(checked):
+    r = checked.results["sweep_2d"]
+    c0 = r.sweep.both[:, 0]
+    assert r.sweep.theta[0] == 0.0
+    fig = rep.figure_mesh(checked.analysis, checked.kinematics, c0, "Teeth in mesh")
+    check_axes(fig)
+    texts = _texts(fig)
+    for i in (-2, 0, 2):                  # each tooth labelled with its own clearance
+        assert any(t.startswith(f"tooth {i}\n{c0[i % checked.design.z1] * 1e3:+.3f}")
+                   for t in texts)
+    # tooth 0 drawn straddling the major axis (x = 0), its tip inside the CS root circle
+    tooth0 = fig.axes[0].lines[4].get_xydata()
+    assert tooth0[:, 0].min() < 0 < tooth0[:, 0].max()
+    assert np.hypot(*tooth0.T).max() < checked.analysis.cs.root_radius
+    fig.clf()

@@ -75,7 +75,7 @@ def test_page_renders_images_load_no_sideways_scroll(page):
     m = re.search(r"<pre id=\"probe\">(.*?)</pre>", res.stdout, re.S)
     assert m, f"the page did not finish loading: {res.stderr[-500:]}"
     r = json.loads(m.group(1).replace("&quot;", '"').replace("&amp;", "&"))
-    assert r["images"] == 4 and r["loaded"] == r["images"]
+    assert r["images"] == 5 and r["loaded"] == r["images"]
     assert r["innerWidth"] == WIDTH
     assert r["scrollWidth"] <= r["innerWidth"], "the page scrolls sideways at 1280 px"
     assert r["closedDetails"] >= 3          # detail tables collapsed by default

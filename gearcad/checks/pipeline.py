@@ -238,6 +238,8 @@ def write_report(ctx: CheckContext, report: dict, out_dir) -> Path:
             "backlash": rep.plot_backlash(res["backlash"].lobe, tmp / "backlash.png",
                                           f"Backlash per tooth, WG still: {name}",
                                           table_teeth=s.backlash_teeth),
+            "mesh": rep.plot_mesh(a, ctx.kinematics, sw.both[:, 0], tmp / "mesh.png",
+                                  f"Teeth in mesh at the major axis, WG angle 0: {name}"),
             "contact": rep.plot_contact(sw.theta, r.in_contact, tmp / "contact.png",
                                         f"Teeth in contact: {name}", s.contact_tol * 1e3),
             "trajectories": rep.plot_trajectories(

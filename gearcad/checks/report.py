@@ -243,6 +243,54 @@ def plot_contact(theta, count, path: Path, title: str, tol_um: float) -> Path:
     return _save(figure_contact(theta, count, title, tol_um), path)
 
 
+def figure_mesh(analysis, kin, clearance0, title: str, teeth: int = 2):
+    """The teeth in mesh at the major axis with the WG at angle 0, in the CS frame: FS teeth
+    ``-teeth .. teeth`` placed by the exact kinematics against the CS tooth spaces, each
+    labelled with its clearance at WG angle 0 (``clearance0`` per tooth, mm)."""
+    plt = _plt()
+    from gearcad.core.geometry2d import _rot, chain_points
+
+    d, cs = analysis.design, analysis.cs
+    tooth = chain_points(analysis.profile.tooth_chain(), 2e-4)
+    space = chain_points(cs.space_chain(), 2e-4)
+    fig, ax = plt.subplots(figsize=(9, 3.9))
+    p1, p2 = 2 * math.pi / d.z1, 2 * math.pi / d.z2
+    lo_y = np.inf
+    idx = np.arange(-teeth, teeth + 1)
+    pose = kin.pose_at_phi(idx * p1)
+    placed = pose.place(tooth)                       # (N, M, 2) in each tooth's space frame
+    for j, i in enumerate(idx):
+        beta = i * p2                                # tooth i meets space i at WG angle 0
+        pts = np.array([_rot(q, beta) for q in placed[:, j, :]])
+        ax.plot(pts[:, 0], pts[:, 1], "-", color="C0", lw=1.4,
+                label="FS tooth (exact kinematics)" if j == 0 else None)
+        cs_pts = np.array([_rot(q, beta) for q in space])
+        ax.plot(cs_pts[:, 0], cs_pts[:, 1], "-", color="0.25", lw=1.2,
+                label="CS tooth space" if j == 0 else None)
+        c = clearance0[int(i) % d.z1] * UM
+        mid = pts.mean(axis=0)
+        lo_y = min(lo_y, pts[:, 1].min())
+        ax.annotate(f"tooth {int(i)}\n{c:+.3f} {MU}", (mid[0], pts[:, 1].min()),
+                    xytext=(0, -6), textcoords="offset points", va="top", ha="center",
+                    fontsize=8, color="C3" if c < 0 else "k")
+    ax.set_aspect("equal")
+    ax.set_xlim(-(teeth + 0.6) * p1 * d.r_p1, (teeth + 0.6) * p1 * d.r_p1)
+    ax.set_ylim(lo_y - 0.24, cs.root_radius + 0.06)
+    ax.set_xlabel("x [mm] (CS frame, WG major axis along +y)")
+    ax.set_ylabel("y [mm]")
+    ax.set_title(title + "\nper tooth: the smaller clearance of its two flanks at WG angle 0",
+                 fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=2,
+              frameon=False)
+    fig.tight_layout()
+    return fig
+
+
+def plot_mesh(analysis, kin, clearance0, path: Path, title: str) -> Path:
+    return _save(figure_mesh(analysis, kin, clearance0, title), path)
+
+
 # ---------------------------------------------------------------------------------------------
 # HTML
 
@@ -528,6 +576,7 @@ def write_html(path: Path, report: dict, figures: dict[str, Path], design=None,
 
 
 FIGURE_TITLES = {
+    "mesh": "the teeth in mesh at the major axis, WG angle 0, each with its clearance",
     "backlash": "backlash per tooth with the WG still: working flank (linear, teeth in mesh) "
                 "and idle flank",
     "interference_map": "clearance by tooth and WG angle, diverging scale centred on 0 "
