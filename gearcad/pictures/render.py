@@ -57,7 +57,10 @@ def load_meshes(paths) -> list[tuple[str, object, tuple | None]]:
                 m.apply_transform(trimesh.transformations.rotation_matrix(math.pi / 2,
                                                                           [1, 0, 0]))
                 m.apply_scale(1e3)
-            m.merge_vertices(digits_vertex=6)
+            # geometry only (texture coordinates would keep the faces' vertices apart), the
+            # faces joined again at their shared edges (float32 glTF: to 0.1 µm)
+            m = trimesh.Trimesh(m.vertices, m.faces, process=False)
+            m.merge_vertices(digits_vertex=4)
             out.append((name, m, _colour(geoms[0])))
     return out
 
@@ -92,11 +95,14 @@ def _flat_shade(mesh, light) -> np.ndarray:
     return 0.4 + 0.6 * np.abs(n @ light)
 
 
-def _feature_edges(mesh, angle: float) -> np.ndarray:
-    """Segments (K, 2, 3) where adjacent faces meet at more than ``angle`` rad, and the open
-    boundary."""
-    sharp = mesh.face_adjacency_edges[mesh.face_adjacency_angles > angle]
-    return mesh.vertices[sharp]
+def _feature_edges(mesh, angle: float, eye=None) -> np.ndarray:
+    """Segments (K, 2, 3) where adjacent faces meet at more than ``angle`` rad; with ``eye``
+    (the direction toward the viewer) only those beside a face turned toward the viewer."""
+    sharp = mesh.face_adjacency_angles > angle
+    if eye is not None:
+        n = mesh.face_normals[mesh.face_adjacency]          # (P, 2, 3)
+        sharp &= np.any(n @ np.asarray(eye) > 1e-6, axis=1)
+    return mesh.vertices[mesh.face_adjacency_edges[sharp]]
 
 
 def nice_length(span: float) -> float:
@@ -115,7 +121,7 @@ def render(paths, png, elev=28.0, azim=-60.0, title="", window=None, edge_angle_
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     meshes = load_meshes(paths)
     lo_all = np.min([m.bounds[0] for _, m, _ in meshes], axis=0)
@@ -141,16 +147,26 @@ def render(paths, png, elev=28.0, azim=-60.0, title="", window=None, edge_angle_
     for _, m, _ in meshes:
         lo, hi = np.minimum(lo, m.bounds[0]), np.maximum(hi, m.bounds[1])
     span = float((hi - lo).max()) if window is None else float(window[2])
+    # one collection for every face and edge of every part, so that the painter's algorithm
+    # orders them all by depth; edges nudged toward the viewer to sort before their faces
+    polys, face_col, edge_col, widths = [], [], [], []
     for k, (_, m, colour) in enumerate(meshes):
+        edges = _feature_edges(m, math.radians(edge_angle_deg), eye) + 5e-4 * span * eye
         m = _split_long(m, span / 25)
         base = np.array(colour if colour is not None else COLOURS[k % len(COLOURS)])
         col = np.clip(_flat_shade(m, light)[:, None] * base, 0, 1)
-        ax.add_collection3d(Poly3DCollection(m.triangles, facecolors=col, linewidths=0,
-                                             antialiased=False), axlim_clip=True)
-        edges = _feature_edges(m, math.radians(edge_angle_deg))
-        if len(edges):
-            ax.add_collection3d(Line3DCollection(edges, colors="0.1", linewidths=0.4),
-                                axlim_clip=True)
+        polys.extend(m.triangles)
+        rgba = np.column_stack([col, np.ones(len(col))])
+        face_col.extend(rgba)
+        edge_col.extend(rgba)
+        widths.extend([0.0] * len(col))
+        polys.extend(edges)
+        face_col.extend([(0, 0, 0, 0)] * len(edges))
+        edge_col.extend([(0.08, 0.08, 0.1, 1.0)] * len(edges))
+        widths.extend([0.5] * len(edges))
+    ax.add_collection3d(Poly3DCollection(polys, facecolors=face_col, edgecolors=edge_col,
+                                         linewidths=widths, antialiased=False),
+                        axlim_clip=True)
     c, r = (lo + hi) / 2, span / 2
     if window is not None:
         c[:2] = window[:2]
