@@ -112,6 +112,13 @@ def test_meshing_files(built, tmp_path):
     lo, hi = scene.bounds * 1e3            # glTF lengths are metres
     r_out = dims.circular_spline.outer_diameter / 2
     assert max(abs(lo[0]), hi[0], abs(lo[1]), hi[1]) == pytest.approx(r_out, rel=1e-2)
+    # read back part by part (faces joined at their edges), every part's mesh is closed
+    from gearcad.pictures.render import load_meshes
+
+    back = load_meshes([files["assembly_meshing.glb"]])
+    assert {n for n, _, _ in back} >= {"flexspline_rim_deformed", "circular_spline",
+                                        "wave_generator_cam"}
+    assert all(m.is_watertight for _, m, _ in back)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["assembly_meshing.glb",
                                                           "assembly_meshing.step"]
     # the parts themselves stay unparented (the meshing assembly holds copies)
