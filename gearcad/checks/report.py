@@ -378,7 +378,8 @@ def _verdict(s: dict) -> tuple[str, str, str]:
 def verdict_lines(s: dict) -> list[str]:
     """The parts of the verdict, each one line: the design at w0, the coning sections, 3D."""
     out = []
-    if s.get("design_verdict_text"):
+    head = str(s.get("verdict_text", "")).lower()
+    if s.get("design_verdict_text") and str(s["design_verdict_text"]).lower() not in head:
         out.append(f"Design at w0 (2D, exact): {s['design_verdict_text']}")
     if s.get("coning_verdict_text"):
         where = "in the verdict" if s.get("coning_in_verdict") else "not in the verdict"
