@@ -22,10 +22,24 @@ def table(s: Sensitivity) -> str:
         tol_txt = f"{math.degrees(tol):.3f} deg" if name == "delta_L" else f"{tol * 1e3:.1f} um"
         lines.append(f"  {name:<10} {tol_txt:>9}" + "".join(
             f" {eff[k] * 1e3:>20.3f}" for k, _ in SHOWN))
+    if any("min_clearance" in e for e in s.effect.values()):
+        lines.append("  minimum clearance, FS as toleranced vs the nominal CS (um at +tol): "
+                     + ", ".join(f"{n} {e['min_clearance'] * 1e3:+.3f}"
+                                 for n, e in sorted(s.effect.items(),
+                                                    key=lambda kv: -abs(kv[1].get(
+                                                        "min_clearance", 0.0)))
+                                 if math.isfinite(e.get("min_clearance", math.nan))))
     for name, why in s.failed.items():
         lines.append(f"  {name}: perturbed design did not solve ({why})")
     if s.monte_carlo:
         lines.append(f"Monte Carlo ({s.monte_carlo.get('failed', 0)} draws failed to solve):")
+        m = s.monte_carlo.get("min_clearance", {})
+        if m.get("n"):
+            v = np.asarray(m.get("values", []))
+            below = f", {np.mean(v < 0):.0%} of draws below 0" if v.size else ""
+            lines.append(f"  minimum clearance     mean {m['mean'] * 1e3:+.3f} um, std "
+                         f"{m['std'] * 1e3:.3f} um, from {m['min'] * 1e3:+.3f} to "
+                         f"{m['max'] * 1e3:+.3f} um{below}")
         for k, lab in SHOWN:
             m = s.monte_carlo.get(k, {})
             if m.get("n"):
