@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 import time
 from dataclasses import replace
-from pathlib import Path
 
+from gearcad.cli import count, positive
+from gearcad.core import outputs
 from gearcad.core.analysis import analyze
 from gearcad.core.design import load_design
-from gearcad.core.errors import DesignError
 from gearcad.solids.build import _formats, build_all
 
 
@@ -19,7 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="output root; files go to DIR/<name>/ (default: out)")
     p.add_argument("--formats", default="step,stl,dxf",
                    help="comma-separated subset of step,stl,dxf (design.json is always written)")
-    p.add_argument("--stl-tolerance", type=float, default=None, metavar="MM",
+    p.add_argument("--stl-tolerance", type=positive, default=None, metavar="MM",
                    help="STL chord error on the tooth flanks, mm (default 1e-5; the rest of "
                         "each part uses max(1e-3, this))")
     p.add_argument("--principle", choices=("exact", "approximate"), default="exact",
@@ -28,20 +28,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="derive lf and Xf so that the FS profile is exactly G1")
     p.add_argument("--exact-spline", action="store_true",
                    help="CS flanks as splines through the exact conjugate points")
-    p.add_argument("--samples", type=int, default=1001, help="flank samples of the analysis")
+    p.add_argument("--samples", type=count(11, 200000), default=1001,
+                   help="flank samples of the analysis (11 to 200000)")
     p.add_argument("--assembled", action="store_true",
                    help="also write the assembly as it runs at WG angle 0 (FS rim deformed, "
                         "teeth in mesh): assembly_meshing.step and assembly_meshing.glb")
 
 
-
-
 def run(args) -> int:
     t = time.perf_counter()
     formats = _formats(args.formats)
-    if args.stl_tolerance is not None and not args.stl_tolerance > 0:
-        raise DesignError(f"--stl-tolerance {args.stl_tolerance}: must be > 0")
     design = load_design(args.template, derive_offsets=True if args.derive_offsets else None)
+    outputs.design_path(outputs.resolve_root(args.out), design.name)   # before any work
     if args.exact_spline:
         parts = {k: dict(v) for k, v in design.parts.items()}
         parts.setdefault("circular_spline", {})["exact_spline"] = True
@@ -49,18 +47,19 @@ def run(args) -> int:
     analysis = analyze(design, principle=args.principle, samples=args.samples)
     print(f"analysis ({args.principle}): {time.perf_counter() - t:.2f} s; CS arc gap "
           f"{analysis.cs.gap * 1e3:.3f} um ({analysis.cs.gap_kind})")
-    out = Path(args.out) / design.name
-    if not args.assembled:
-        build_all(design, analysis, out, formats, args.stl_tolerance)
-        return 0
-    from gearcad.solids.assembled import meshing_assembly, write_meshing
-    from gearcad.solids.build import make_parts
+    with outputs.design_output(args.out, design.name) as out_dir:
+        if not args.assembled:
+            build_all(design, analysis, out_dir, formats, args.stl_tolerance)
+            return 0
+        from gearcad.solids.assembled import meshing_assembly, write_meshing
+        from gearcad.solids.build import make_parts
 
-    built = make_parts(design, analysis)
-    build_all(design, analysis, out, formats, args.stl_tolerance, built=built)
-    t = time.perf_counter()
-    asm = meshing_assembly(analysis, built[0], built[1])
-    files = write_meshing(asm, out)
-    print(f"meshing assembly (WG angle 0; {asm.TRANSITION}): "
-          + ", ".join(str(p) for p in files.values()) + f", {time.perf_counter() - t:.2f} s")
+        built = make_parts(design, analysis)
+        build_all(design, analysis, out_dir, formats, args.stl_tolerance, built=built)
+        t = time.perf_counter()
+        asm = meshing_assembly(analysis, built[0], built[1])
+        files = write_meshing(asm, out_dir)
+        print(f"meshing assembly (WG angle 0; {asm.TRANSITION}): "
+              + ", ".join(str(p) for p in files.values())
+              + f", {time.perf_counter() - t:.2f} s")
     return 0
