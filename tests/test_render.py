@@ -54,3 +54,21 @@ def test_gltf_scene_is_read_z_up_in_mm_and_close_up_clips(tmp_path):
     render([glb], png, elev=-90, azim=90, window=(0.0, 1.2, 1.0))
     img = mpimg.imread(png)[..., :3].mean(axis=2)
     assert (img < 0.97).mean() > 0.3                # the corner of the box fills the window
+
+
+def test_render_cli_reads_glb_and_refuses_a_false_one(tmp_path, capsys):
+    from gearcad.cli import main
+
+    glb = tmp_path / "box.glb"
+    box = trimesh.creation.box((2, 3, 1))
+    box.apply_scale(1e-3)                              # glTF lengths are metres
+    trimesh.Scene(box).export(glb)
+    png = tmp_path / "box.png"
+    assert main(["render", str(glb), "--png", str(png), "--window", "0", "0", "1"]) == 0
+    assert png.is_file()
+    bad = tmp_path / "bad.glb"
+    bad.write_text("not a glb")
+    assert main(["render", str(bad), "--png", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not a binary glTF" in err[0]
+    assert main(["render", str(glb), "--png", str(png), "--window", "0", "0", "0"]) == 2

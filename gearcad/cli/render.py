@@ -71,8 +71,8 @@ def check_mesh_file(path: str) -> Path:
             return p
         raise DesignError(f"{label}: not a glTF file (no JSON object)")
     if p.suffix.lower() != ".stl":
-        raise DesignError(f"{label}: not an STL, STEP or glTF file (render reads .stl, .step, "
-                          f".stp, .glb, .gltf)")
+        raise DesignError(f"{label}: not an STL or STEP file, nor glTF (render reads .stl, "
+                          f".step, .stp, .glb, .gltf)")
     if len(head) == 84:
         (n,) = struct.unpack("<I", head[80:84])
         if n > 0 and size == 84 + 50 * n:

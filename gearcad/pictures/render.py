@@ -83,7 +83,10 @@ def _split_long(mesh, max_edge: float):
     longest = mesh.edges_unique_length.max() if len(mesh.edges_unique) else 0.0
     if longest <= max_edge:
         return mesh
-    v, f = trimesh.remesh.subdivide_to_size(mesh.vertices, mesh.faces, max_edge, max_iter=12)
+    # at most six halvings (64 times shorter; a triangle becomes at most 4096): the picture
+    # needs ordered slivers, not a fine mesh
+    max_edge = max(max_edge, longest / 64)
+    v, f = trimesh.remesh.subdivide_to_size(mesh.vertices, mesh.faces, max_edge, max_iter=8)
     return trimesh.Trimesh(v, f, process=False)
 
 
