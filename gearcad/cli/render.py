@@ -18,18 +18,25 @@ from gearcad.cli import number
 from gearcad.core.errors import DesignError, GearcadError
 
 STEP_SUFFIXES = (".step", ".stp")
+GLTF_SUFFIXES = (".glb", ".gltf")
 #: chord error of the mesh a STEP part is drawn with, mm (a picture, not an export)
 STEP_PICTURE_TOLERANCE = 1e-2
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("meshes", nargs="+", help="STL or STEP files (drawn together)")
+    p.add_argument("meshes", nargs="+", help="STL, STEP or glTF/GLB files (drawn together)")
     p.add_argument("--png", required=True, help="output PNG")
     p.add_argument("--elev", type=number(-90.0, 90.0), default=28.0,
                    help="view elevation, degrees (-90 to 90)")
     p.add_argument("--azim", type=number(-3600.0, 3600.0), default=-60.0,
                    help="view azimuth, degrees")
     p.add_argument("--title", default="", help="title printed on the picture")
+    p.add_argument("--window", type=number(-1e6, 1e6), nargs=3, metavar=("X", "Y", "SPAN"),
+                   default=None,
+                   help="close-up: the square SPAN mm wide around (X, Y) mm (e.g. the teeth in "
+                        "mesh at the major axis: 0 25.6 2 with --elev -90 --azim 90)")
+    p.add_argument("--edge-angle", type=number(0.0, 180.0), default=25.0, metavar="DEG",
+                   help="draw edges where faces meet at more than DEG degrees (default 25)")
 
 
 def check_mesh_file(path: str) -> Path:
@@ -55,8 +62,17 @@ def check_mesh_file(path: str) -> Path:
         if text_probe.lstrip().startswith(b"ISO-10303-21;"):
             return p
         raise DesignError(f"{label}: not a STEP file (no 'ISO-10303-21;' header)")
+    if p.suffix.lower() == ".glb":
+        if head[:4] == b"glTF":
+            return p
+        raise DesignError(f"{label}: not a binary glTF file (no 'glTF' header)")
+    if p.suffix.lower() == ".gltf":
+        if text_probe.lstrip().startswith(b"{"):
+            return p
+        raise DesignError(f"{label}: not a glTF file (no JSON object)")
     if p.suffix.lower() != ".stl":
-        raise DesignError(f"{label}: not an STL or STEP file (render reads .stl, .step, .stp)")
+        raise DesignError(f"{label}: not an STL or STEP file, nor glTF (render reads .stl, "
+                          f".step, .stp, .glb, .gltf)")
     if len(head) == 84:
         (n,) = struct.unpack("<I", head[80:84])
         if n > 0 and size == 84 + 50 * n:
@@ -112,6 +128,8 @@ def step_as_stl(path: Path, folder: Path) -> Path:
 
 
 def run(args) -> int:
+    if args.window is not None and not args.window[2] > 0:
+        raise DesignError(f"--window SPAN {args.window[2]:g}: must be > 0 mm")
     meshes = [check_mesh_file(m) for m in args.meshes]
     if Path(args.png).suffix.lower() != ".png":
         raise DesignError(f"--png {args.png!r}: the picture is written as PNG; name it *.png")
@@ -129,7 +147,8 @@ def run(args) -> int:
 
 def _draw(render, meshes, args) -> None:
     try:
-        render([str(m) for m in meshes], args.png, args.elev, args.azim, args.title)
+        render([str(m) for m in meshes], args.png, args.elev, args.azim, args.title,
+               window=args.window, edge_angle_deg=args.edge_angle)
     except (GearcadError, KeyboardInterrupt, MemoryError):
         raise
     except Exception as exc:   # a mesh that passed the checks but trimesh cannot use
