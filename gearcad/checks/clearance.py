@@ -5,9 +5,19 @@ numpy/scipy only. Everything is in mm and rad.
 Definitions
 -----------
 - The **right side** of the FS tooth is the open chain, in S1: half tip line ``(0, y_tip) -> A``,
-  convex arc AB, tangent BC, concave arc CD, root line ``D -> (pi m / 2, ds)``. The left side is
-  its mirror image. The kinematics and the CS are symmetric about ``x2 = 0``, so the left side
-  at ``phi`` is the mirror image of the right side at ``-phi``: ``c_left(phi) = c_right(-phi)``.
+  convex arc AB, tangent BC, concave arc CE and the **rim arc** E -> M. Between two teeth the
+  FS root is the rim: the deformed neutral curve offset outward by ``ds`` along its normal
+  (:class:`RimArcs`). In the tooth frame it passes through ``(0, ds)`` with a horizontal
+  tangent and falls below the line ``y1 = ds`` by about ``x1^2 / (2 R)``; the engine models it,
+  per pose, as the circle through ``(0, ds)``, tangent there, and through the exact rim point M
+  midway (by neutral arc length) to the next tooth, where the next tooth's left side ends too.
+  (The neglected cubic term is below ``4/27 |kappa'| x_M^3``, tens of nanometres at most in the
+  design domain.) At zero deformation it is the root circle of radius ``r_m + ds``. Root point D
+  of the tooth (on ``y1 = ds``) lies above the rim curve, so **the concave arc is continued
+  beyond D until it meets the rim** at E; the flank meets the rim with a corner there (a
+  fillet-free root, as the solids model it). The left side is its mirror image. The
+  kinematics and the CS are symmetric about ``x2 = 0``, so the left side at ``phi`` is the
+  mirror image of the right side at ``-phi``: ``c_left(phi) = c_right(-phi)``.
 - The **CS** near tooth space 0 is the chain, in S2: tip arc of space -1, left flank of space 0
   (tip -> root), root arc of space 0, right flank (root -> tip), tip arc, left flank of space 1
   and its root arc (material on the left of the direction of travel).
@@ -21,8 +31,10 @@ Definitions
   candidate points, of the signed distance. Candidates are the end points of the FS pieces,
   the critical points of each FS piece with respect to each CS circle or line (on an FS arc the
   two points on the line of centres, or at the CS line's normal; on an FS line the foot of the
-  perpendicular from a CS arc's centre), and the CS corners measured to the FS side (sign from
-  :meth:`ToothProfile.depth`). Where the side is clear this is exactly the minimum distance
+  perpendicular from a CS arc's centre), and the CS corners that lie within the side's span
+  ``0 <= x1 <= x_M`` measured to the FS side (inside when under the tip line and inside the
+  flank, or under the rim arc). Corners beyond the span belong to the neighbouring tooth's
+  side, which the sweep evaluates at its own position. Where the side is clear this is exactly the minimum distance
   between the two outlines (every pair of pieces attains its minimum at one of these
   configurations). Where it interferes it is minus the depth of the deepest such point of one
   outline inside the other: exact for the penetration of one arc into a conforming arc, an end
@@ -43,6 +55,7 @@ import numpy as np
 from gearcad.core.geometry2d import Arc, Line, rotate_chain
 from gearcad.core.conjugate import refine_brackets
 from gearcad.core.kinematics import ExactKinematics, Pose
+from gearcad.core.rim import RimArcs, rim_arcs
 
 G1_TURN = 1e-9   # rad: corners turning less than this are treated as smooth
 
@@ -111,12 +124,23 @@ class RegionSDF:
 # the two sides
 
 
-def fs_right_side(profile) -> list:
-    """Right side of the FS tooth in S1 (see the module docstring)."""
+def fs_right_side(profile, rim=None) -> list:
+    """Right side of the FS tooth in S1 (see the module docstring).
+
+    ``rim``: the rim of one pose (a :class:`~gearcad.core.rim.RimArcs` of scalars, e.g.
+    ``engine.rim_at(phi)``): the concave arc runs on to the joint E and the rim arc to M.
+    Without it the side ends with the straight line ``D -> (pi m / 2, ds)`` of the tooth frame
+    (no deformation information; not what the checks use)."""
     th = profile.tooth
-    x_half = math.pi * profile.module / 2
-    return [Line((0.0, profile.y_tip), profile.A), *profile.flank_chain(),
-            Line(profile.D, (x_half, th.ds))]
+    conv, bc, conc = profile.flank_chain()
+    if rim is None:
+        x_half = math.pi * profile.module / 2
+        return [Line((0.0, profile.y_tip), profile.A), conv, bc, conc,
+                Line(profile.D, (x_half, th.ds))]
+    e = (float(rim.joint[0]), float(rim.joint[1]))
+    m = (float(rim.end[0]), float(rim.end[1]))
+    return [Line((0.0, profile.y_tip), profile.A), conv, bc, Arc(profile.Of, th.rho_f, profile.C, e),
+            Arc((0.0, float(rim.center_y)), float(rim.radius), e, m)]
 
 
 def cs_window(cs) -> list:
@@ -131,31 +155,61 @@ def cs_window(cs) -> list:
 
 @dataclass(frozen=True)
 class _FSPieces:
-    """FS side pieces as arrays in S1 for the candidate construction."""
+    """FS side pieces of a batch of poses as arrays in S1 for the candidate construction:
+    arcs ``(cx, cy, radius, start_dir (M, 2), end_dir (M, 2), sweep_sign)`` (scalars or (M,)),
+    lines ``(start, end)`` and end points ``(M, 2)``."""
 
-    arcs: list      # (center, radius, start_dir, end_dir, sweep_sign)
-    lines: list     # (start, end)
-    ends: np.ndarray
+    arcs: list
+    lines: list
+    ends: list
 
 
-def _fs_pieces(side: list) -> _FSPieces:
-    arcs, lines = [], []
-    for p in side:
-        if isinstance(p, Arc):
-            c = np.asarray(p.center)
-            arcs.append((c, p.radius, np.subtract(p.start, c), np.subtract(p.end, c),
-                         1.0 if p.sweep >= 0 else -1.0))
-        else:
-            lines.append((np.asarray(p.start), np.asarray(p.end)))
-    ends = np.array([p.start for p in side] + [side[-1].end])
-    return _FSPieces(arcs, lines, ends)
+def _arc_dir(cx, cy, p):
+    return np.stack([p[..., 0] - cx, p[..., 1] - cy], axis=-1)
+
+
+def _fs_pieces(profile, rim: RimArcs) -> _FSPieces:
+    """The right side at every pose of ``rim``: half tip line, convex arc, BC (fixed), concave
+    arc C -> E and rim arc E -> M (per pose)."""
+    th = profile.tooth
+    M = rim.radius.size
+    ones = np.ones((M, 1))
+    A, B, C = (np.asarray(q) * ones for q in (profile.A, profile.B, profile.C))
+    ox, oy = profile.Of
+    ax, ay = profile.Oa
+    E, Mp = rim.joint, rim.end
+    arcs = [(ax, ay, th.rho_a, _arc_dir(ax, ay, A), _arc_dir(ax, ay, B), -1.0),
+            (ox, oy, th.rho_f, _arc_dir(ox, oy, C), _arc_dir(ox, oy, E), 1.0),
+            (0.0, rim.center_y, rim.radius, _arc_dir(0.0, rim.center_y, E),
+             _arc_dir(0.0, rim.center_y, Mp), -1.0)]
+    lines = [(np.array([0.0, profile.y_tip]), np.asarray(profile.A)),
+             (np.asarray(profile.B), np.asarray(profile.C))]
+    tip0 = np.array([0.0, profile.y_tip]) * ones
+    return _FSPieces(arcs=arcs, lines=lines, ends=[tip0, A, B, C, E, Mp])
+
+
+def _arc_distance(q, cx, cy, r, sd, ed, sg):
+    """Unsigned distance of points q (K, 2) from arcs given per point (closed form)."""
+    vx, vy = q[:, 0] - cx, q[:, 1] - cy
+    on = (sg * _cross(sd[:, 0], sd[:, 1], vx, vy) >= 0) & (sg * _cross(vx, vy, ed[:, 0], ed[:, 1]) >= 0)
+    radial = np.abs(np.hypot(vx, vy) - r)
+    ends = np.minimum(np.hypot(q[:, 0] - cx - sd[:, 0], q[:, 1] - cy - sd[:, 1]),
+                      np.hypot(q[:, 0] - cx - ed[:, 0], q[:, 1] - cy - ed[:, 1]))
+    return np.where(on, radial, ends)
+
+
+def _segment_distance(q, a, b):
+    d = b - a
+    u = np.clip(((q - a) @ d) / float(d @ d), 0.0, 1.0)
+    return np.hypot(q[:, 0] - a[0] - u * d[0], q[:, 1] - a[1] - u * d[1])
 
 
 class ClearanceEngine:
     """Signed clearance of the FS tooth sides against a CS flank, vectorised over poses.
 
     ``kin`` must be the exact kinematics (the real motion); ``cs`` is the :class:`CSFlank` of
-    either principle.
+    either principle. The side outline at a pose, rim included, is :meth:`side_at` (the 3D
+    check meshes the same outline).
     """
 
     def __init__(self, profile, cs, kin: ExactKinematics, table_cells: int = 2049):
@@ -163,8 +217,6 @@ class ClearanceEngine:
         self.cs = cs
         self.kin = kin
         self.design = kin.design
-        self.side = fs_right_side(profile)
-        self.fs = _fs_pieces(self.side)
         self.window = cs_window(cs)
         self.sdf = RegionSDF(self.window)
         self.cs_circles = [(np.asarray(p.center), p.radius) for p in self.window
@@ -175,7 +227,8 @@ class ClearanceEngine:
         corner = self.sdf.vertex_sign != 0
         self.cs_corners = self.sdf.vertices[corner]
         lo, hi = kin.lobe
-        self._g = np.linspace(lo - 0.05, hi + 0.05, table_cells)
+        margin = 0.05 + 2 * math.pi / self.design.z1
+        self._g = np.linspace(lo - margin, hi + margin, table_cells)
         self._F = kin.F_sorted(self._g)
 
     # ---------------------------------------------------------------------------------------
@@ -188,9 +241,8 @@ class ClearanceEngine:
         p = self.lobe_period
         return (np.asarray(phi, dtype=float) + p / 2) % p - p / 2
 
-    def poses(self, phi) -> Pose:
-        """Exact poses at undeformed positions ``phi`` (inside one lobe): table start, then
-        Newton on the anchored Gauss-Legendre F (to rounding)."""
+    def _phi1(self, phi):
+        """``phi1`` of undeformed positions near the lobe (table start, Newton to rounding)."""
         phi = np.atleast_1d(np.asarray(phi, dtype=float))
         g = np.interp(phi, self._F, self._g)
         kin = self.kin
@@ -200,19 +252,43 @@ class ClearanceEngine:
             anchor = (self._g[k], self._F[k])
             g = g - (kin.F(g, anchor) - phi) / kin._dF(g)
         k = np.clip(np.searchsorted(self._g, g), 1, len(self._g) - 1)
-        return kin.pose(g, anchor=(self._g[k], self._F[k]))
+        return g, (self._g[k], self._F[k])
+
+    def poses(self, phi) -> Pose:
+        """Exact poses at undeformed positions ``phi`` (inside one lobe): table start, then
+        Newton on the anchored Gauss-Legendre F (to rounding)."""
+        g, anchor = self._phi1(phi)
+        return self.kin.pose(g, anchor=anchor)
+
+    def rim(self, phi) -> RimArcs:
+        """The rim of the right side at undeformed positions ``phi`` (:mod:`gearcad.core.rim`):
+        circle, flank-rim joint E and end M, per position."""
+        phi = np.atleast_1d(np.asarray(phi, dtype=float))
+        return rim_arcs(_TableKinematics(self), self.profile, phi, ahead=True)
+
+    def rim_at(self, phi: float) -> RimArcs:
+        """The rim of one position, as scalars (for :func:`fs_right_side`)."""
+        r = self.rim(np.array([float(phi)]))
+        return RimArcs(float(r.radius[0]), float(r.center_y[0]), r.joint[0], r.end[0],
+                       float(r.t_joint[0]))
+
+    def side_at(self, phi: float) -> list:
+        """The right side of the tooth at undeformed position ``phi`` as exact primitives in S1
+        (half tip line, flank, concave arc to the rim, rim arc to M). The left side at ``phi``
+        is the mirror image of ``side_at(-phi)``."""
+        return fs_right_side(self.profile, self.rim_at(self.reduce(phi)))
 
     # ---------------------------------------------------------------------------------------
-    def _candidates(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+    def _candidates(self, pose: Pose, fs: _FSPieces) -> tuple[np.ndarray, np.ndarray]:
         """The valid FS candidate points of every pose: pose index (K,) and S1 point (K, 2)."""
         c, s = np.cos(pose.psi), np.sin(pose.psi)
         ox, oy = pose.o2
         M = pose.psi.size
         every = np.arange(M)
         idx, pts = [], []
-        for e in self.fs.ends:
+        for e in fs.ends:
             idx.append(every)
-            pts.append(np.broadcast_to(e, (M, 2)))
+            pts.append(e)
         # CS circle centres and CS line normals in S1, per pose
         centres = []
         for cc, _ in self.cs_circles:
@@ -222,22 +298,25 @@ class ClearanceEngine:
         for a, b in self.cs_lines:
             t = (b - a) / np.hypot(*(b - a))
             normals.append((-t[1] * c - t[0] * s, -t[1] * s + t[0] * c))
-        for (ca, ra, sd, ed, sg) in self.fs.arcs:
+        for (cx0, cy0, ra, sd, ed, sg) in fs.arcs:
             dirs = []
             for cx, cy in centres:
-                vx, vy = cx - ca[0], cy - ca[1]
+                vx, vy = cx - cx0, cy - cy0
                 n = np.sqrt(vx * vx + vy * vy)
                 dirs += [(vx / n, vy / n), (-vx / n, -vy / n)]
             for nx, ny in normals:
                 dirs += [(nx, ny), (-nx, -ny)]
             for vx, vy in dirs:
-                valid = ((sg * _cross(sd[0], sd[1], vx, vy) >= 0)
-                         & (sg * _cross(vx, vy, ed[0], ed[1]) >= 0))
+                valid = ((sg * _cross(sd[:, 0], sd[:, 1], vx, vy) >= 0)
+                         & (sg * _cross(vx, vy, ed[:, 0], ed[:, 1]) >= 0))
                 if valid.any():
                     v = valid
+                    rr = ra[v] if np.ndim(ra) else ra
+                    xc = cx0[v] if np.ndim(cx0) else cx0
+                    yc = cy0[v] if np.ndim(cy0) else cy0
                     idx.append(every[v])
-                    pts.append(np.column_stack([ca[0] + ra * vx[v], ca[1] + ra * vy[v]]))
-        for (a, b) in self.fs.lines:
+                    pts.append(np.column_stack([xc + rr * vx[v], yc + rr * vy[v]]))
+        for (a, b) in fs.lines:
             d = b - a
             L2 = float(d @ d)
             for cx, cy in centres:
@@ -248,9 +327,28 @@ class ClearanceEngine:
                     pts.append(a + u[v][:, None] * d)
         return np.concatenate(idx), np.concatenate(pts)
 
-    def _side_fs_distance(self, q: np.ndarray) -> np.ndarray:
-        """Unsigned distance of S1 points (N, 2) to the FS right side."""
-        return np.min([p.distance(q) for p in self.side], axis=0)
+    def _corner_clearance(self, q: np.ndarray, fs: _FSPieces, rim: RimArcs) -> np.ndarray:
+        """Signed distance of CS corners to the FS right side, q (V, M, 2) in S1: negative for
+        corners inside the side's material within its span ``0 <= x1 <= x_M``."""
+        V, M = q.shape[:2]
+        qf = q.reshape(-1, 2)
+        pose_i = np.tile(np.arange(M), V)
+        dist = np.min([_segment_distance(qf, a, b) for a, b in fs.lines], axis=0)
+        for (cx, cy, r, sd, ed, sg) in fs.arcs:
+            take = (lambda v: v[pose_i] if np.ndim(v) else v)  # noqa: E731
+            dist = np.minimum(dist, _arc_distance(qf, take(cx), take(cy), take(r), sd[pose_i],
+                                                  ed[pose_i], sg))
+        x, y = qf[:, 0], qf[:, 1]
+        prof, th = self.profile, self.profile.tooth
+        ey = rim.joint[pose_i, 1]
+        # inside the flank (the concave arc continued below D down to E)
+        ox, oy = prof.Of
+        xf = ox - np.sqrt(np.maximum(th.rho_f ** 2 - (oy - np.clip(y, ey, prof.y_root)) ** 2, 0.0))
+        x_flank = np.where(y >= prof.y_root, prof.flank_x(y), xf)
+        in_tooth = (y <= prof.y_tip) & (y >= ey) & (x <= x_flank)
+        under_rim = np.hypot(x, y - rim.center_y[pose_i]) <= rim.radius[pose_i]
+        inside = (in_tooth | under_rim) & (x >= 0) & (x <= rim.end[pose_i, 0])
+        return np.where(inside, -dist, dist).reshape(V, M)
 
     def right_clearance(self, pose: Pose, chunk: int = 8192) -> np.ndarray:
         """Signed clearance (mm) of the FS right side at each pose (module docstring)."""
@@ -260,18 +358,16 @@ class ClearanceEngine:
             sl = slice(lo, min(M, lo + chunk))
             p = _take_pose(pose, sl)
             m = p.psi.size
-            idx, q1 = self._candidates(p)
+            rim = self.rim(p.phi)
+            fs = _fs_pieces(self.profile, rim)
+            idx, q1 = self._candidates(p, fs)
             c, s = np.cos(p.psi)[idx], np.sin(p.psi)[idx]
             x2 = q1[:, 0] * c + q1[:, 1] * s + p.o2[0][idx]
             y2 = -q1[:, 0] * s + q1[:, 1] * c + p.o2[1][idx]
             best = np.full(m, np.inf)
             np.minimum.at(best, idx, self.sdf(np.stack([x2, y2], axis=-1)))
-            # CS corners against the FS side (S1), sign from the FS material depth
-            q = p.to_tooth(self.cs_corners)                      # (V, m, 2)
-            qf = q.reshape(-1, 2)
-            dq = self._side_fs_distance(qf)
-            inside = (self.profile.depth(qf[:, 0], qf[:, 1]) > 0) & (qf[:, 0] >= 0)
-            dq = np.where(inside, -dq, dq).reshape(q.shape[:2]).min(axis=0)
+            # CS corners against the FS side (S1)
+            dq = self._corner_clearance(p.to_tooth(self.cs_corners), fs, rim).min(axis=0)
             out[sl] = np.minimum(best, dq)
         return out
 
@@ -343,6 +439,17 @@ class ClearanceEngine:
             root[idx], _ = refine_brackets(closing, a[idx], b[idx], fa[idx], fb[idx], (idx,),
                                            xtol=1e-15, maxiter=iterations)
         return root
+
+
+class _TableKinematics:
+    """The engine's kinematics with its table inverse of F (what :func:`rim_arcs` needs)."""
+
+    def __init__(self, engine: ClearanceEngine):
+        self.engine = engine
+        self.design = engine.design
+
+    def pose_at_phi(self, phi) -> Pose:
+        return self.engine.poses(phi)
 
 
 def _take_pose(pose: Pose, i) -> Pose:
