@@ -328,8 +328,9 @@ class ClearanceEngine:
         return np.concatenate(idx), np.concatenate(pts)
 
     def _corner_clearance(self, q: np.ndarray, fs: _FSPieces, rim: RimArcs) -> np.ndarray:
-        """Signed distance of CS corners to the FS right side, q (V, M, 2) in S1: negative for
-        corners inside the side's material within its span ``0 <= x1 <= x_M``."""
+        """Signed distance of CS corners to the FS right side, q (V, M, 2) in S1, for corners
+        within the side's span ``0 <= x1 <= x_M`` (negative inside the material); corners
+        beyond it belong to the neighbouring side (infinite here)."""
         V, M = q.shape[:2]
         qf = q.reshape(-1, 2)
         pose_i = np.tile(np.arange(M), V)
@@ -347,8 +348,9 @@ class ClearanceEngine:
         x_flank = np.where(y >= prof.y_root, prof.flank_x(y), xf)
         in_tooth = (y <= prof.y_tip) & (y >= ey) & (x <= x_flank)
         under_rim = np.hypot(x, y - rim.center_y[pose_i]) <= rim.radius[pose_i]
-        inside = (in_tooth | under_rim) & (x >= 0) & (x <= rim.end[pose_i, 0])
-        return np.where(inside, -dist, dist).reshape(V, M)
+        span = (x >= 0) & (x <= rim.end[pose_i, 0])
+        out = np.where(in_tooth | under_rim, -dist, dist)
+        return np.where(span, out, np.inf).reshape(V, M)
 
     def right_clearance(self, pose: Pose, chunk: int = 8192) -> np.ndarray:
         """Signed clearance (mm) of the FS right side at each pose (module docstring)."""

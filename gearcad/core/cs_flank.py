@@ -84,8 +84,9 @@ class CSFlank:
         if self.convex is not None:
             if self.gap > 0:
                 out.append(Line(self.p_concave_end, self.p_convex_start))
-            out.append(Arc(self.convex.center, self.convex.radius, self.p_convex_start,
-                           self.p_tip))
+            if self.p_convex_start != self.p_tip:
+                out.append(Arc(self.convex.center, self.convex.radius, self.p_convex_start,
+                               self.p_tip))
         return out
 
     def space_chain(self) -> list:
@@ -139,6 +140,18 @@ def _arc_meets_radius(fit: CircleFit, radius: float, near, what: str):
         raise SolveError(f"{what}: the fitted arc (centre {fit.center}, radius {fit.radius:.5f})"
                          f" never reaches radius {radius:.5f} mm")
     return p
+
+
+def _line_meets_radius(a, b, radius):
+    """The point of the line a -> b (extended) at ``radius`` from the origin, nearest b."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    d = b - a
+    # |a + u d| = radius
+    A, B, C = float(d @ d), 2 * float(a @ d), float(a @ a) - radius * radius
+    disc = math.sqrt(max(B * B - 4 * A * C, 0.0))
+    us = [(-B - disc) / (2 * A), (-B + disc) / (2 * A)]
+    u = min(us, key=lambda v: abs(v - 1.0))
+    return a + u * d
 
 
 def _internal_tangent(c1: CircleFit, c2: CircleFit, near):
@@ -196,7 +209,21 @@ def build_cs_flank(concave_pts, convex_pts, exact_pts, root_radius, tip_radius,
                                  f" {gap * 1e3:.3f} um, limit circular_spline.max_arc_gap = "
                                  f"{max_gap * 1e3:.3f} um")
         bottom = convex_pts[np.argmin(np.hypot(*convex_pts.T))]
-        p_tip = _arc_meets_radius(convex, tip_radius, bottom, "CS convex flank at the tip circle")
+        if float(np.hypot(*p_start)) <= tip_radius:
+            # the convex arc would start below the tip circle (the flank would fold back up):
+            # the bridge (or the concave arc) runs on to the tip circle and the convex arc
+            # has no part on the flank
+            if kind == "crossing":
+                p_tip = _arc_meets_radius(concave, tip_radius, bottom,
+                                          "CS concave flank at the tip circle")
+                p_end = p_tip
+            else:
+                p_tip = _line_meets_radius(p_end, p_start, tip_radius)
+                kind = "common tangent to the tip circle"
+            p_start = p_tip
+        else:
+            p_tip = _arc_meets_radius(convex, tip_radius, bottom,
+                                      "CS convex flank at the tip circle")
     tp = lambda v: (float(v[0]), float(v[1]))  # noqa: E731
     order = np.argsort(-np.hypot(exact_pts[:, 0], exact_pts[:, 1]))
     return CSFlank(concave=concave, convex=convex, root_radius=float(root_radius),
