@@ -19,6 +19,10 @@ from gearcad.core.design import Design, g1_residuals
 from gearcad.core.errors import SolveError
 from gearcad.core.kinematics import Kinematics, make_kinematics
 from gearcad.core.profile import SEGMENTS, ToothProfile
+from gearcad.core.rim import rim_arcs, rim_path_radius
+
+#: the default CS tip circle clears the FS root path by at least this many modules
+TIP_MARGIN = 0.02
 
 
 @dataclass(frozen=True)
@@ -104,6 +108,21 @@ def tooth_point_path_radius(kin: Kinematics, points, cells: int = 4001) -> np.nd
     return out
 
 
+def fs_root_path_radius(kin: Kinematics, profile: ToothProfile, cells: int = 2001) -> float:
+    """Largest radius in S2 reached by the FS root over one lobe: the rim (the deformed
+    neutral curve offset by ``ds``) and the joint E where the flank meets it
+    (:mod:`gearcad.core.rim`)."""
+    lo, hi = kin.lobe
+    phi = kin.pose(np.linspace(lo, hi, cells), increasing=True).phi
+    rim = rim_arcs(kin, profile, phi, ahead=True)
+    pose = kin.pose_at_phi(phi)
+    c, s = np.cos(pose.psi), np.sin(pose.psi)
+    ex, ey = rim.joint[:, 0], rim.joint[:, 1]
+    x2 = ex * c + ey * s + pose.o2[0]
+    y2 = -ex * s + ey * c + pose.o2[1]
+    return float(max(np.hypot(x2, y2).max(), rim_path_radius(kin, profile.tooth.ds)))
+
+
 def flank_masks(roots: Roots, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Which contact points make each CS arc. Concave: region 1 of the FS convex arc. Convex:
     region 2; where a design has no region-2 contact, the region-1 conjugate of the FS concave
@@ -130,9 +149,8 @@ def analyze(design: Design, principle: str = "exact", theory: str = "envelope",
     covered = depth > COVER_TOL
     t2 = time.perf_counter()
     # CS root and tip circles
-    tip_r, tip_l, root = tooth_point_path_radius(
-        kin, [profile.A, (-profile.A[0], profile.A[1]), profile.D])
-    fs_tip, fs_root = float(max(tip_r, tip_l)), float(root)
+    tip_r, tip_l = tooth_point_path_radius(kin, [profile.A, (-profile.A[0], profile.A[1])])
+    fs_tip, fs_root = float(max(tip_r, tip_l)), fs_root_path_radius(kin, profile)
     root_radius = fs_tip + design.root_clearance
     free = ~covered & (roots.radius <= root_radius)
     concave_m, convex_m = flank_masks(roots, free)
@@ -141,10 +159,9 @@ def analyze(design: Design, principle: str = "exact", theory: str = "envelope",
                          f"(region 1 of the FS convex arc); the tooth does not mesh")
     if design.cs_tip_radius is not None:
         tip_radius = design.cs_tip_radius
-    elif convex_m.any():
-        tip_radius = float(roots.radius[convex_m].min())
     else:
-        tip_radius = float(roots.radius[free].min())
+        lowest = float(roots.radius[convex_m if convex_m.any() else free].min())
+        tip_radius = max(lowest, fs_root + TIP_MARGIN * design.module)
     contact = free & (roots.radius >= tip_radius - 1e-12)
     concave_m &= contact
     convex_m &= contact

@@ -22,8 +22,9 @@ from gearcad.core.profile import ToothProfile
 DEFAULT_SCAN = 1024        # grid cells over one lobe
 COVER_TOL = 1e-6           # mm: a root covered deeper than this by another tooth position is no
 #                            contact. Shallower covers sit at the ends of contact regions, below
-#                            the scale of meshing clearances (~1 um); each root's cover depth is
-#                            reported, so a stricter reading is one comparison away.
+#                            the scale of meshing clearances (~1 um); each root's cover depth (the
+#                            Euclidean maximum, :func:`max_depth`) is reported, so a stricter
+#                            reading is one comparison away.
 
 
 @dataclass(frozen=True)
@@ -161,63 +162,137 @@ def refine_brackets(fun, a, b, fa, fb, args, xtol: float = 1e-14, maxiter: int =
 # contact test
 
 
+def cell_signed_distance(profile, x, y, rim_right, rim_left) -> np.ndarray:
+    """Signed Euclidean distance of S1 points from the outline of one FS tooth cell (half tip
+    line, flanks, concave arcs continued to the rim, rim arcs to the points midway to the
+    neighbouring teeth), positive inside the material. ``x, y``: (N, M) over M poses;
+    ``rim_right``, ``rim_left``: :class:`~gearcad.core.rim.RimArcs` of the M poses (ahead and
+    behind). Points beyond a cell's span are outside it (they lie in a neighbouring tooth's
+    cell, which is this tooth at another pose)."""
+    th = profile.tooth
+    right = x >= 0
+    xa = np.abs(x)
+    pick = (lambda a, b: np.where(right, a[None, :], b[None, :]))  # noqa: E731
+    R = pick(rim_right.radius, rim_left.radius)
+    cy = pick(rim_right.center_y, rim_left.center_y)
+    ex = pick(rim_right.joint[:, 0], -rim_left.joint[:, 0])
+    ey = pick(rim_right.joint[:, 1], rim_left.joint[:, 1])
+    mx = pick(rim_right.end[:, 0], -rim_left.end[:, 0])
+    my = pick(rim_right.end[:, 1], rim_left.end[:, 1])
+    # distances to the pieces
+    ax_, ay_ = profile.A
+    u = np.clip(xa / ax_, 0.0, 1.0)                      # half tip line (0, y_tip) -> A
+    dist = np.hypot(xa - u * ax_, y - profile.y_tip - u * (ay_ - profile.y_tip))
+    bx, by = profile.B
+    cx, cyy = profile.C
+    dx, dy = cx - bx, cyy - by
+    L2 = dx * dx + dy * dy
+    if L2 > 0:
+        u = np.clip(((xa - bx) * dx + (y - by) * dy) / L2, 0.0, 1.0)
+        dist = np.minimum(dist, np.hypot(xa - bx - u * dx, y - by - u * dy))
+
+    def arc(ox, oy, r, a0, a1, px, py):
+        # arc of polar angles between a0 and a1 (a0 < a1, the short way)
+        ang = np.arctan2(py - oy, px - ox)
+        on = (ang >= a0) & (ang <= a1)
+        d_on = np.abs(np.hypot(px - ox, py - oy) - r)
+        e0 = np.hypot(px - ox - r * np.cos(a0), py - oy - r * np.sin(a0))
+        e1 = np.hypot(px - ox - r * np.cos(a1), py - oy - r * np.sin(a1))
+        return np.where(on, d_on, np.minimum(e0, e1))
+
+    oax, oay = profile.Oa
+    dist = np.minimum(dist, arc(oax, oay, th.rho_a, th.delta_L, profile.alpha_a, xa, y))
+    ofx, ofy = profile.Of
+    # concave arc, points Of - rho_f (cos t, sin t): polar angle t + pi, t from delta_L to E
+    t_e = np.arctan2(ofy - ey, ofx - ex)
+    dist = np.minimum(dist, arc(ofx, ofy, th.rho_f, th.delta_L - math.pi, t_e - math.pi, xa, y))
+    # rim arc about (0, cy), from M (smaller polar angle) to E
+    a_m = np.arctan2(my - cy, mx)
+    a_e = np.arctan2(ey - cy, ex)
+    ang = np.arctan2(y - cy, xa)
+    on = (ang >= a_m) & (ang <= a_e)
+    d_rim = np.where(on, np.abs(np.hypot(xa, y - cy) - R),
+                     np.minimum(np.hypot(xa - mx, y - my), np.hypot(xa - ex, y - ey)))
+    dist = np.minimum(dist, d_rim)
+    # inside: under the tip line and inside the flank (concave arc continued down to E), or
+    # under the rim arc; within the cell's span
+    yc = np.clip(y, ey, profile.y_root)
+    xf = ofx - np.sqrt(np.maximum(th.rho_f ** 2 - (ofy - yc) ** 2, 0.0))
+    x_flank = np.where(y >= profile.y_root, profile.flank_x(y), xf)
+    inside = (((y <= profile.y_tip) & (y >= ey) & (xa <= x_flank))
+              | (np.hypot(xa, y - cy) <= R)) & (xa <= mx)
+    return np.where(inside, dist, -dist)
+
+
 def max_depth(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
-              cells: int = 720, chunk: int = 1024) -> tuple[np.ndarray, np.ndarray]:
+              cells: int = 720, chunk: int = 256) -> tuple[np.ndarray, np.ndarray]:
     """Deepest penetration of S2 ``points`` into the FS tooth over every pose of one lobe.
 
-    A coarse scan over ``cells`` poses with the cheap horizontal depth finds candidates; a point
-    deeper there than ``COVER_TOL / 0.5`` is covered for sure (the flank normal is within 60
-    degrees of horizontal, so the true depth is at least half the horizontal one). For the
-    others the best cell and the best cell away from it are refined by a golden-section search
-    on the true signed distance. Returns ``(depth, t_at_max)``: the deepest penetration in mm
-    (Euclidean, to the nearest piece of the FS outline, for every point the refinement visits;
-    the horizontal depth for the clearly covered rest) and where it occurs.
+    The depth is the Euclidean signed distance to the outline of the tooth's cell, rim
+    included (:func:`cell_signed_distance`), positive inside. A scan over ``cells`` poses
+    gives it at the cell ends; between two of them it cannot exceed the larger end value by
+    more than ``L dt / 2``, with ``L`` a bound on the speed of the point relative to the tooth
+    frame (``|psi_t| |p - o2| + |o2_t|``) and ``dt`` the cell. Every cell whose bound exceeds
+    the best scanned value is refined by a golden-section search. Returns ``(depth,
+    t_at_max)``: the largest depth, mm (the true Euclidean maximum, to the tolerance of the
+    search, for covers of any depth), and the motion parameter where it occurs.
     """
+    from gearcad.core.rim import RimArcs, rim_arcs
+
     grid = _scan_grid(kin, cells)
     pose = kin.pose(grid)
     dt = grid[1] - grid[0]
+    rim_r = rim_arcs(kin, profile, pose.phi, ahead=True)
+    rim_l = rim_arcs(kin, profile, pose.phi, ahead=False)
+    speed_o = np.hypot(pose.o2_t[0], pose.o2_t[1])
     best = np.empty(len(points))
     best_t = np.empty(len(points))
-    idx = np.arange(cells)
     for lo in range(0, len(points), chunk):
         pts = points[lo:lo + chunk]
-        q = pose.to_tooth(pts)
-        d = profile.depth(q[..., 0], q[..., 1])
-        k1 = np.argmax(d, axis=1)
+        q = pose.to_tooth(pts)                                   # (n, cells, 2)
+        d = cell_signed_distance(profile, q[..., 0], q[..., 1], rim_r, rim_l)
         rows = np.arange(len(pts))
-        best[lo:lo + len(pts)] = d[rows, k1]
-        best_t[lo:lo + len(pts)] = grid[k1]
-        open_ = np.flatnonzero(d[rows, k1] <= 2 * COVER_TOL)
-        if open_.size == 0:
-            continue
-        d_open = d[open_]
-        far = np.abs(idx[None, :] - k1[open_, None]) > 2
-        k2 = np.argmax(np.where(far, d_open, -np.inf), axis=1)
-        sub = pts[open_]
-        out_d = np.full(open_.size, -np.inf)
-        out_t = np.zeros(open_.size)
-        for k in (k1[open_], k2):
-            t_opt, d_opt = _golden_max(kin, profile, sub, grid[k] - dt, grid[k] + dt,
-                                       grid[k] - dt)
-            better = d_opt > out_d
-            out_d = np.where(better, d_opt, out_d)
-            out_t = np.where(better, t_opt, out_t)
-        best[lo + open_] = out_d
-        best_t[lo + open_] = out_t
+        k1 = np.argmax(d, axis=1)
+        b = d[rows, k1].copy()
+        bt = grid[k1].copy()
+        lever = np.hypot(pts[:, None, 0] - pose.o2[0], pts[:, None, 1] - pose.o2[1])
+        L = np.abs(pose.psi_t) * lever + speed_o                 # (n, cells)
+        Lc = np.maximum(L[:, 1:], L[:, :-1])
+        bound = np.maximum(d[:, 1:], d[:, :-1]) + Lc * dt / 2 * 1.05
+        i_pt, i_cell = np.nonzero(bound > b[:, None])
+        if i_pt.size:
+            avg = lambda r: RimArcs(*(0.5 * (getattr(r, f)[i_cell] + getattr(r, f)[i_cell + 1])  # noqa: E731
+                                      for f in ("radius", "center_y", "joint", "end", "t_joint")))
+            t_opt, d_opt = _golden_max(kin, profile, pts[i_pt], grid[i_cell], grid[i_cell + 1],
+                                       pose.phi[i_cell], avg(rim_r), avg(rim_l))
+            order = np.lexsort((d_opt, i_pt))
+            last = np.r_[np.flatnonzero(np.diff(i_pt[order])), i_pt.size - 1]
+            sel = order[last]
+            better = d_opt[sel] > b[i_pt[sel]]
+            b[i_pt[sel][better]] = d_opt[sel][better]
+            bt[i_pt[sel][better]] = t_opt[sel][better]
+        best[lo:lo + len(pts)] = b
+        best_t[lo:lo + len(pts)] = bt
     return best, best_t
 
 
-def _golden_max(kin, profile, pts, a, b, g0, iters: int = 28):
-    """Vectorised golden-section search for the largest depth of ``pts`` for ``t`` in [a, b]."""
-    anchor = (g0, kin.F(g0)) if kin.principle == "exact" else None
+def _golden_max(kin, profile, pts, a, b, f_a, rr, rl, iters: int = 40):
+    """Vectorised golden-section search for the largest depth of point ``pts[i]`` for ``t`` in
+    ``[a[i], b[i]]``, one scan cell (``f_a``: the undeformed position at ``a``, the anchor of
+    the exact kinematics' integral; ``rr``, ``rl``: the rims across the cell, which move by
+    far less than a nanometre within it)."""
+    anchor = (np.asarray(a, float), np.asarray(f_a, float)) if kin.principle == "exact" else None
 
     def depth_at(t):
         p = kin.pose(t, anchor=anchor)
         c, s = np.cos(p.psi), np.sin(p.psi)
         dx, dy = pts[:, 0] - p.o2[0], pts[:, 1] - p.o2[1]
-        return profile.signed_distance(dx * c - dy * s, dx * s + dy * c)
+        x, y = dx * c - dy * s, dx * s + dy * c
+        return cell_signed_distance(profile, x[None, :], y[None, :], rr, rl)[0]
 
     invphi = (math.sqrt(5) - 1) / 2
+    a = np.asarray(a, float).copy()
+    b = np.asarray(b, float).copy()
     c = b - invphi * (b - a)
     d = a + invphi * (b - a)
     fc, fd = depth_at(c), depth_at(d)

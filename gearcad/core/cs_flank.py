@@ -11,7 +11,10 @@ larger ``x2``), from the root circle down to the tip circle:
 - convex arc: least-squares circle through the contact points of region 2;
 - root circle: clears the largest radius reached by the FS tip corner by ``root_clearance``;
 - tip circle: at the lowest contact point of the convex flank (below it the swept boundary is
-  traced by the FS tip corner and CS material would be cut), or at ``tip_radius`` if given.
+  traced by the FS tip corner and CS material would be cut), raised where needed so that it
+  clears the FS root path (the rim and the flank-rim joint) by at least ``0.02 m``
+  (:data:`gearcad.core.analysis.TIP_MARGIN`); or at ``tip_radius`` if given, which must clear
+  that path.
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ class CSFlank:
     root_radius: float
     tip_radius: float
     fs_tip_path_radius: float     # largest radius reached by the FS tip corner
-    fs_root_path_radius: float    # largest radius reached by the FS root line point D
+    fs_root_path_radius: float    # largest radius reached by the FS root (rim and joint E)
     p_root: tuple[float, float]   # concave arc meets the root circle
     p_concave_end: tuple[float, float]
     p_convex_start: tuple[float, float]
