@@ -51,7 +51,14 @@ def tooth_polygon_s1(profile, h=H, below=0.06):
     ext = np.column_stack([ox - th.rho_f * np.cos(t), oy - th.rho_f * np.sin(t)])
     right = np.vstack([sample(conv, h), sample(bc, h)[1:], ext[1:]])
     left = right[::-1] * [-1.0, 1.0]
-    return np.vstack([left, right])
+    # every edge sampled (the k-d prefilters measure to the vertices): tip line and bottom
+    n_tip = max(2, int(math.ceil(2 * profile.A[0] / h)) + 1)
+    tip = np.column_stack([np.linspace(-profile.A[0], profile.A[0], n_tip)[1:-1],
+                           np.full(n_tip - 2, profile.y_tip)])
+    n_bot = max(2, int(math.ceil(2 * ext[-1, 0] / h)) + 1)
+    bottom = np.column_stack([np.linspace(ext[-1, 0], -ext[-1, 0], n_bot)[1:-1],
+                              np.full(n_bot - 2, ext[-1, 1])])
+    return np.vstack([left, tip, right, bottom])
 
 
 def _rot(p, a):
