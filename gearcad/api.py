@@ -140,10 +140,16 @@ class CheckResult:
     teeth_in_contact: tuple[int, int]
     report: dict = field(repr=False, default_factory=dict)
     paths: dict = field(default_factory=dict)
+    warnings: tuple = ()         # every warning of the analysis behind the check
 
     @property
     def meshes(self) -> bool:
         return self.verdict == "pass"
+
+    @property
+    def exit_status(self) -> int:
+        """What ``gearcad check`` exits with: 0 meshes, 3 interferes."""
+        return 0 if self.meshes else 3
 
     def to_json(self) -> str:
         from gearcad.core.outputs import json_default
@@ -180,7 +186,8 @@ def check_result(report: dict) -> CheckResult:
                        tolerance=s["penetration_tolerance"], worst=dict(s["worst"]),
                        backlash=tuple(report["backlash"]),
                        teeth_in_contact=(s["teeth_in_contact_min"], s["teeth_in_contact_max"]),
-                       report=report, paths=dict(report.get("paths", {})))
+                       report=report, paths=dict(report.get("paths", {})),
+                       warnings=tuple(report.get("warnings", ())))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -191,9 +198,12 @@ STEPS = ("analyze", "build", "check")
 
 def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
         formats=("step", "stl", "dxf"), angles: int | None = None, run_3d: bool = True,
-        steps=STEPS, progress: Progress = print) -> dict:
+        steps=STEPS, progress: Progress = print, coning_in_verdict: bool | None = None) -> dict:
     """The main job: analysis, solids and checks of one design into ``out_dir``
-    (``analysis.json``, ``conjugate.png``, the solids, ``check/``); returns what it wrote."""
+    (``analysis.json``, ``conjugate.png``, the solids, ``check/``); returns what it wrote:
+    ``warnings`` (every warning of the analysis) and, with the checks, ``check.summary``
+    (``verdict``, ``verdict_text``, ``max_penetration``, ...). :func:`exit_status` of it is
+    the command's exit status."""
     from gearcad.core import outputs
     from gearcad.engineering.analysis_report import analysis_record, summary
     from gearcad.engineering.contact import contact_quantities
@@ -201,13 +211,14 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
 
     say = progress or (lambda *_: None)
     out_dir = Path(out_dir)
-    result: dict = {"name": design.name, "out": str(out_dir)}
+    result: dict = {"name": design.name, "out": str(out_dir), "warnings": []}
     n = len(steps)
     say(f"[1/{n}] conjugate analysis ({principle}) ...")
     a = analyze(design, principle, "envelope", samples)
     agreement = theory_agreement(a)
     cq = contact_quantities(a)
     say(summary(a, agreement, cq))
+    result["warnings"] = list(a.warnings) + [w for w in cq.warnings if w not in a.warnings]
     out_dir.mkdir(parents=True, exist_ok=True)
     outputs.write_json(out_dir / "analysis.json", analysis_record(a, agreement, cq))
     from gearcad.pictures.conjugate import plot_analysis
@@ -230,9 +241,17 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
         from gearcad.checks.pipeline import check_all
 
         report = check_all(design, out_dir, angles=angles, cs_principle=principle,
-                           progress=progress, analysis=a, run_3d=run_3d)
+                           progress=progress, analysis=a, run_3d=run_3d,
+                           coning_in_verdict=coning_in_verdict)
         # the full report is check/report.json; the job's result keeps the verdict and paths
-        result["check"] = {k2: report[k2] for k2 in ("summary", "backlash", "paths", "timings_s")
-                           if k2 in report}
+        result["check"] = {k2: report[k2] for k2 in ("summary", "backlash", "paths", "timings_s",
+                                                     "warnings") if k2 in report}
     return result
+
+
+def exit_status(result: dict) -> int:
+    """The exit status of a job or check result: 0 when the set meshes (or was not checked),
+    3 when it interferes beyond the tolerance."""
+    summ = (result.get("check") or {}).get("summary") or result.get("summary") or {}
+    return 3 if summ.get("verdict") == "interference" else 0
 

@@ -55,6 +55,7 @@ def coning_check(design, profile, cs, factors, angles: int = 181,
                     "max_penetration": float(max(0.0, -both.min())),
                     "worst_tooth": int(sw.teeth[k[0]]), "worst_theta": float(sw.theta[k[1]]),
                     "worst_phi": float(sw.phi[k]),
+                    "worst_flank": "right" if sw.right[k] <= sw.left[k] else "left",
                     "interfering_pairs": int((both < 0).sum()),
                     "backlash_right": [_num(x) for x in bl["backlash_right"]],
                     "backlash_left": [_num(x) for x in bl["backlash_left"]]})

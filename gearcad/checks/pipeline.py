@@ -22,6 +22,18 @@ import numpy as np
 from gearcad.checks.settings import CheckSettings, resolve_settings
 from gearcad.core.design import Design
 
+#: mm: the smallest penetration the verdict acts on (0.1 um: below the surface finish of
+#: ground teeth; the 2D engine itself agrees with a brute force to nanometres)
+PENETRATION_FLOOR = 1e-4
+
+VERDICT_RULE = ("The set meshes when no FS tooth, placed by the exact kinematics at every WG "
+                "angle of the 2D sweep, penetrates the CS deeper than the tolerance: the fitted "
+                "CS arcs' largest deviation from the exact conjugate points, at least 0.1 um. "
+                "The 3D check, when run, confirms the 2D sweep or reports where it disagrees. "
+                "The coning sections get a verdict of their own, which sets the exit status "
+                "only with [check] coning_in_verdict = true (or --coning-verdict). Exit status "
+                "0: meshes; 3: interferes.")
+
 
 @dataclass
 class CheckContext:
@@ -58,6 +70,20 @@ class BacklashResult:
 # stages
 
 
+def penetration_tolerance(cs) -> float:
+    """The penetration the verdict allows, mm: the fitted CS arcs' largest deviation from the
+    exact conjugate points (a CS of least-squares arcs may cut into the swept tooth that far),
+    and never below :data:`PENETRATION_FLOOR`."""
+    return max(PENETRATION_FLOOR, *(f.max_deviation for f in (cs.concave, cs.convex)
+                                    if f is not None))
+
+
+def where_text(design, tooth: int, theta: float, phi: float, flank: str) -> str:
+    """Where a tooth pair is, in words (degrees: this is for people)."""
+    return (f"tooth {tooth} at WG angle {math.degrees(theta):.2f} deg "
+            f"({math.degrees(phi):+.2f} deg from the major axis), {flank} flank")
+
+
 def stage_sweep(ctx: CheckContext) -> SweepResult:
     from gearcad.checks.clearance import sweep
 
@@ -65,8 +91,7 @@ def stage_sweep(ctx: CheckContext) -> SweepResult:
     ctx.say(f"  check: 2D sweep, {d.z1} teeth x {s.angles} WG angles x 2 flanks ...")
     sw = sweep(ctx.engine, s.angles)
     both = sw.both
-    cs = ctx.analysis.cs
-    tol_pen = max(f.max_deviation for f in (cs.concave, cs.convex) if f is not None)
+    tol_pen = penetration_tolerance(ctx.analysis.cs)
     k = np.unravel_index(int(np.argmin(both)), both.shape)
     max_pen = float(max(0.0, -both.min()))
     verdict = "pass" if max_pen <= tol_pen else "interference"
@@ -141,20 +166,67 @@ STAGES: tuple[tuple[str, Callable[[CheckContext], object]], ...] = (
 # the report
 
 
+def coning_verdict(ctx: CheckContext) -> dict:
+    """The coning sections' own verdict: each section's worst penetration against the same
+    tolerance as the design section."""
+    r: SweepResult = ctx.results["sweep_2d"]
+    secs = ctx.results.get("coning") or []
+    if not secs:
+        return {"verdict": "not run", "text": "coning sections not run", "in_verdict": False}
+    worst = max(secs, key=lambda c: c["max_penetration"])
+    bad = worst["max_penetration"] > r.tolerance
+    where = where_text(ctx.design, worst["worst_tooth"], worst["worst_theta"],
+                       worst["worst_phi"], worst.get("worst_flank", "right"))
+    text = (f"coning sections interfere: {worst['max_penetration'] * 1e3:.3f} um deep in the "
+            f"{worst['section']} section (w0 x {worst['factor']:.4f}) at {where}" if bad else
+            f"coning sections mesh: worst penetration {worst['max_penetration'] * 1e3:.3f} um "
+            f"({worst['section']} section) within the tolerance {r.tolerance * 1e3:.3f} um")
+    return {"verdict": "interference" if bad else "pass", "text": text,
+            "in_verdict": bool(ctx.settings.coning_in_verdict),
+            "max_penetration": worst["max_penetration"], "section": worst["section"]}
+
+
+def mesh_3d_status(ctx: CheckContext) -> str:
+    m3 = ctx.results.get("mesh_3d")
+    if m3 is None:
+        return "not run"
+    n = int(m3.get("unexplained", 0))
+    if n == 0:
+        return "confirmed: the 3D check agrees with the 2D sweep"
+    return f"disagrees: {n} placements where the 3D check and the 2D sweep disagree unexplained"
+
+
 def summary_section(ctx: CheckContext) -> dict:
     r: SweepResult = ctx.results["sweep_2d"]
     sw, both, k = r.sweep, r.sweep.both, r.worst_index
+    worst = {"tooth": int(sw.teeth[k[0]]), "theta": float(sw.theta[k[1]]),
+             "phi": float(sw.phi[k]), "flank": r.worst_flank}
+    where = where_text(ctx.design, worst["tooth"], worst["theta"], worst["phi"], worst["flank"])
+    design_text = (f"interferes: {r.max_penetration * 1e3:.3f} um deep at {where} (tolerance "
+                   f"{r.tolerance * 1e3:.3f} um)" if r.verdict == "interference" else
+                   f"meshes: smallest clearance {both.min() * 1e3:+.3f} um at {where}, within "
+                   f"the tolerance {r.tolerance * 1e3:.3f} um")
+    cv = coning_verdict(ctx)
+    verdict = r.verdict
+    text = "The set " + design_text + "."
+    if cv["in_verdict"] and cv["verdict"] == "interference":
+        verdict = "interference"
+        text = ("The set " + design_text + "; " + cv["text"] + ".")
     return {
+        "verdict": verdict, "verdict_text": text, "rule": VERDICT_RULE,
+        "design_verdict": r.verdict, "design_verdict_text": design_text,
+        "coning_verdict": cv["verdict"], "coning_verdict_text": cv["text"],
+        "coning_in_verdict": cv["in_verdict"],
+        "mesh_3d": mesh_3d_status(ctx),
+        "basis": "2D sweep" + (", confirmed by the 3D check"
+                               if mesh_3d_status(ctx).startswith("confirmed") else
+                               "" if ctx.results.get("mesh_3d") is None else
+                               "; the 3D check disagrees (see mesh_3d)"),
         "min_clearance": float(both.min()), "max_penetration": r.max_penetration,
         "penetration_tolerance": r.tolerance,
         "penetration_tolerance_why": "largest deviation of the fitted CS arcs from the "
-                                     "exact conjugate points",
-        "verdict": r.verdict,
-        "verdict_text": ("no penetration beyond the fitted arcs' deviation"
-                         if r.verdict == "pass" else
-                         f"interference: {r.max_penetration * 1e3:.3f} um deep"),
-        "worst": {"tooth": int(sw.teeth[k[0]]), "theta": float(sw.theta[k[1]]),
-                  "phi": float(sw.phi[k]), "flank": r.worst_flank},
+                                     "exact conjugate points, at least 0.1 um",
+        "worst": worst,
         "interfering_pairs": int((sw.right < 0).sum() + (sw.left < 0).sum()),
         "interfering_pairs_beyond_tolerance": int((sw.right < -r.tolerance).sum()
                                                   + (sw.left < -r.tolerance).sum()),
@@ -166,7 +238,8 @@ def summary_section(ctx: CheckContext) -> dict:
 
 DEFINITIONS = {
     "clearance": "signed minimum distance of one side of the FS tooth (half tip line, "
-                 "flank, root line) to the CS outline; negative: depth of interference",
+                 "flank, rim between the teeth) to the CS outline; negative: depth of "
+                 "interference",
     "backlash": "rotation about the gear centre that closes the gap, times r_p1",
     "wg_angle": "WG turn relative to the CS over one lobe period of the tooth pattern",
     "phi": "undeformed tooth position relative to the WG, reduced to the lobe",
@@ -188,6 +261,7 @@ def report_dict(ctx: CheckContext) -> dict:
                      "angles_3d": s.angles_3d if s.run_3d else None},
         "definitions": dict(DEFINITIONS),
         "summary": summary_section(ctx),
+        "warnings": list(ctx.analysis.warnings),
         "backlash": bl.table,
         "backlash_lobe": {k: [_num(x) for x in np.asarray(v, float)] for k, v in bl.lobe.items()
                           if k not in ("rotation_right", "rotation_left")},
@@ -289,15 +363,18 @@ def check_all(design: Design, out_dir, angles: int | None = None, cs_principle: 
               progress=print, analysis=None, run_3d: bool = True, *,
               tessellation: float | None = None, angles_3d: int | None = None,
               contact_tol: float | None = None, backlash_teeth: int | None = None,
-              coning=None, cup_length: float | None = None, samples: int = 1001) -> dict:
+              coning=None, cup_length: float | None = None, samples: int = 1001,
+              coning_in_verdict: bool | None = None) -> dict:
     """All meshing checks of ``design`` into ``out_dir/check/``; returns the report dict
     (``report["paths"]`` lists the files written). ``coning``: None (template or the linear
-    cup model), False (skip) or three w0 factors (front, middle, rear)."""
+    cup model), False (skip) or three w0 factors (front, middle, rear).
+    ``coning_in_verdict``: the coning sections set the verdict too (None: the template's
+    ``[check] coning_in_verdict``, else false)."""
     t0 = time.perf_counter()
     settings = resolve_settings(design, cs_principle, run_3d, samples, coning, angles=angles,
                                 angles_3d=angles_3d, tessellation=tessellation,
                                 contact_tol=contact_tol, backlash_teeth=backlash_teeth,
-                                cup_length=cup_length)
+                                cup_length=cup_length, coning_in_verdict=coning_in_verdict)
     ctx = run_stages(prepare(design, settings, analysis, progress))
     report = report_dict(ctx)
     ctx.timings["total"] = time.perf_counter() - t0
@@ -309,3 +386,22 @@ def check_all(design: Design, out_dir, angles: int | None = None, cs_principle: 
 def _num(v) -> float | None:
     v = float(v)
     return v if math.isfinite(v) else None
+
+
+def verdict_lines(report: dict) -> list[str]:
+    """What the console shows at the end of a check: every warning, the coning verdict, the
+    3D status and, last, the verdict with its depth and where."""
+    s = report["summary"]
+    out = [f"  warning: {w}" for w in report.get("warnings", [])]
+    out.append(f"  coning: {s['coning_verdict_text']}"
+               + (" (enters the verdict)" if s["coning_in_verdict"] else
+                  " (not in the verdict)" if s["coning_verdict"] != "not run" else ""))
+    out.append(f"  3D check: {s['mesh_3d']}")
+    out.append(("VERDICT: interferes. " if s["verdict"] == "interference" else
+                "VERDICT: meshes. ") + s["verdict_text"])
+    return out
+
+
+def exit_status(report: dict) -> int:
+    """0 when the set meshes, 3 when it interferes beyond the tolerance."""
+    return 3 if report["summary"]["verdict"] == "interference" else 0

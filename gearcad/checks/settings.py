@@ -28,6 +28,7 @@ class CheckSettings:
     cs_principle: str = "exact"
     run_3d: bool = True
     samples: int = 1001
+    coning_in_verdict: bool = False
 
 
 def resolve_settings(design: Design, cs_principle: str = "exact", run_3d: bool = True,
@@ -65,4 +66,5 @@ def resolve_settings(design: Design, cs_principle: str = "exact", run_3d: bool =
                          tessellation=opt["tessellation"], contact_tol=opt["contact_tol"],
                          backlash_teeth=opt["backlash_teeth"], coning=bool(opt["coning"]),
                          coning_factors=f, cup_length=opt["cup_length"],
-                         cs_principle=cs_principle, run_3d=run_3d, samples=samples)
+                         cs_principle=cs_principle, run_3d=run_3d, samples=samples,
+                         coning_in_verdict=bool(opt["coning_in_verdict"]))

@@ -1,13 +1,23 @@
-"""``gearcad check TEMPLATE``: the meshing checks of one design into ``<out>/<name>/check/``."""
+"""``gearcad check TEMPLATE``: the meshing checks of one design into ``<out>/<name>/check/``.
+
+Exit status 0 when the set meshes, 3 when it interferes beyond the penetration tolerance (the
+coning sections count only with ``[check] coning_in_verdict = true`` or ``--coning-verdict``);
+the last line printed is the verdict with its depth and where."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from gearcad.checks.pipeline import check_all
+from gearcad.checks.pipeline import check_all, exit_status, verdict_lines
 from gearcad.core.design import load_design
 from gearcad.core.errors import DesignError
+
+
+EXIT_NOTE = ("Exit status: 0 the set meshes; 3 it interferes beyond the penetration tolerance "
+             "(the fitted CS arcs' deviation from the exact conjugate, at least 0.1 um; coning "
+             "sections count with --coning-verdict); 2 bad input or a failed solve/build; "
+             "130 interrupted. The last line printed is the verdict, its depth and where.")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -36,16 +46,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cup-length", type=float, default=None, metavar="MM",
                    help="cup length for the linear coning model, mm (else the FS length)")
     p.add_argument("--no-coning", action="store_true", help="skip the coning sections")
+    p.add_argument("--coning-verdict", action="store_true", default=None,
+                   help="the coning sections set the verdict and exit status too (template "
+                        "[check] coning_in_verdict)")
+    p.epilog = EXIT_NOTE
 
 
 def run(args) -> int:
     design = load_design(args.template)
     if args.samples < 11:
         raise DesignError(f"--samples = {args.samples}: must be at least 11")
-    check_all(design, Path(args.out) / design.name, angles=args.angles,
+    report = check_all(design, Path(args.out) / design.name, angles=args.angles,
               cs_principle=args.cs_principle, run_3d=not args.no_3d,
               tessellation=args.tessellation, angles_3d=args.angles_3d,
               contact_tol=args.contact_tol, backlash_teeth=args.backlash_teeth,
               coning=False if args.no_coning else (tuple(args.coning) if args.coning else None),
-              cup_length=args.cup_length, samples=args.samples)
-    return 0
+              cup_length=args.cup_length, samples=args.samples,
+              coning_in_verdict=args.coning_verdict)
+    for line in verdict_lines(report):
+        print(line, flush=True)
+    return exit_status(report)

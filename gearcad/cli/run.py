@@ -4,6 +4,10 @@ checks of one design, into ``out/<name>/``:
     analysis.json, conjugate.png               (gearcad analyze)
     *.step, *.stl, profiles.dxf, design.json   (gearcad build)
     check/report.html, report.json, *.png      (gearcad check)
+    result.json                                (the verdict, its warnings and paths)
+
+Exit status 0 when the set meshes (or was not checked), 3 when it interferes beyond the
+penetration tolerance; the last line printed is the verdict with its depth and where.
 """
 
 from __future__ import annotations
@@ -12,8 +16,9 @@ import argparse
 import time
 from pathlib import Path
 
-from gearcad.api import STEPS
+from gearcad.api import STEPS, exit_status
 from gearcad.api import run as run_job
+from gearcad.cli.check import EXIT_NOTE
 from gearcad.core import outputs
 from gearcad.core.design import load_design
 
@@ -24,6 +29,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_pipeline_arguments(p)
     p.add_argument("--derive-offsets", action="store_true",
                    help="derive lf and Xf so that the profile is exactly G1")
+    p.add_argument("--coning-verdict", action="store_true", default=None,
+                   help="the coning sections set the verdict and exit status too (template "
+                        "[check] coning_in_verdict)")
+    p.epilog = EXIT_NOTE
 
 
 def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
@@ -52,8 +61,18 @@ def run(args) -> int:
     formats = tuple(f.strip() for f in args.formats.split(",") if f.strip())
     result = run_job(design, out_dir, args.principle, args.samples, formats, args.angles,
                       not args.no_3d, steps_from_args(args),
-                      progress=lambda m: print(m, flush=True))
+                      progress=lambda m: print(m, flush=True),
+                      coning_in_verdict=getattr(args, "coning_verdict", None))
     result["seconds"] = round(time.perf_counter() - t0, 2)
     outputs.write_json(out_dir / "result.json", result)
     print(f"done in {time.perf_counter() - t0:.1f} s: {out_dir}")
-    return 0
+    if "check" in result:
+        from gearcad.checks.pipeline import verdict_lines
+
+        report = {"summary": result["check"]["summary"], "warnings": result["warnings"]}
+        for line in verdict_lines(report):
+            print(line, flush=True)
+    else:
+        for w in result["warnings"]:
+            print(f"  warning: {w}", flush=True)
+    return exit_status(result)

@@ -23,6 +23,8 @@ from gearcad.core.rim import rim_arcs, rim_path_radius
 
 #: the default CS tip circle clears the FS root path by at least this many modules
 TIP_MARGIN = 0.02
+#: a neutral-length mismatch above this fraction of the tooth pitch is warned about
+NEUTRAL_MISMATCH_WARN = 0.1
 
 
 @dataclass(frozen=True)
@@ -61,6 +63,21 @@ class ConjugateAnalysis:
                 })
         return out
 
+    @property
+    def warnings(self) -> list[str]:
+        """Everything the user should see about this analysis: the CS fit (few points,
+        ill-conditioned, flank deviation above 1 um) and a neutral-length mismatch above a
+        tenth of a tooth pitch (the exact principle then places the teeth out of step at
+        the minor axis)."""
+        out = list(self.cs.warnings)
+        d = self.design
+        mism = neutral_length_mismatch(self.kinematics.model)
+        if abs(mism) > NEUTRAL_MISMATCH_WARN * d.pitch:
+            out.append(f"the deformed neutral curve is {mism * 1e3:+.1f} um longer than 2 pi r_m "
+                       f"(over a tenth of the pitch): set wave_generator.preserve_neutral_length"
+                       f" = true to keep its length")
+        return out
+
     def derived(self) -> dict:
         d, p = self.design, self.profile
         tang, dbc = g1_residuals(d.module, d.tooth)
@@ -89,6 +106,7 @@ class ConjugateAnalysis:
                 "units": {"length": "mm", "angle": "rad"},
                 "derived": self.derived(), "regions": self.regions(),
                 "cs_flank": self.cs.as_dict(), "conjugate_points": self.conjugate_points(),
+                "warnings": self.warnings,
                 "timings_s": self.timings}
 
 

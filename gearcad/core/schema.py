@@ -164,7 +164,8 @@ PART_SECTIONS: dict[str, dict[str, Key]] = {
 
 # meshing-check settings (the CLI flags override them)
 CHECK_DEFAULTS = {"angles": 181, "angles_3d": 37, "tessellation": 2e-5, "contact_tol": 1e-3,
-                  "backlash_teeth": 10, "coning": True, "cup_length": None}
+                  "backlash_teeth": 10, "coning": True, "cup_length": None,
+                  "coning_in_verdict": False}
 
 CHECK_SECTION: dict[str, Key] = {
     "angles": Key(int, required=False, default=None, check=at_least(3),
@@ -188,6 +189,8 @@ CHECK_SECTION: dict[str, Key] = {
                        doc="w0 factor at the rear (diaphragm side) section"),
     "cup_length": Key(float, required=False, default=None, check=positive,
                       doc="diaphragm to the open end of the cup, mm (coning model)"),
+    "coning_in_verdict": Key(bool, required=False, default=None,
+                             doc="the coning sections set the exit status too (default false)"),
 }
 
 
