@@ -51,3 +51,51 @@ def test_engine_matches_brute_force(design):
             if min(e, bb) < 0.02:
                 assert e == pytest.approx(bb, abs=tolerance(min(e, bb))), (phi, e, bb)
         assert min(b) >= c_w - tolerance(c_w)
+
+
+# ---------------------------------------------------------------------------------------------
+# one verdict: exit status, verdict line, warnings
+
+
+def test_exit_status_and_verdict_line(tmp_path, reference_path, capsys):
+    """The reference meshes (exit 0) although a coning section 3 % deeper interferes: the
+    coning verdict has its own line and stays out of the exit status unless asked for; with
+    --coning-verdict the same run exits 3 and the last line says how deep and where."""
+    import json
+
+    from gearcad.cli import main
+
+    args = ["check", str(reference_path), "--out", str(tmp_path), "--no-3d", "--angles", "31",
+            "--coning", "1.03", "1.0", "1.0", "--backlash-teeth", "2", "--samples", "301"]
+    assert main(args) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert out[-1].startswith("VERDICT: meshes.")
+    assert any(ln.startswith("  coning: coning sections interfere") and "not in the verdict"
+               in ln for ln in out)
+    rep = json.loads((tmp_path / "hd20-i80-reference" / "check" / "report.json").read_text())
+    s = rep["summary"]
+    assert s["verdict"] == "pass" and s["coning_verdict"] == "interference"
+    assert s["mesh_3d"] == "not run" and "rule" in s and isinstance(rep["warnings"], list)
+    assert main(args + ["--coning-verdict"]) == 3
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert last.startswith("VERDICT: interferes.") and "um deep" in last and "tooth" in last
+    rep = json.loads((tmp_path / "hd20-i80-reference" / "check" / "report.json").read_text())
+    assert rep["summary"]["verdict"] == "interference"
+    assert rep["summary"]["coning_verdict"] == "interference"
+    assert rep["summary"]["design_verdict"] == "pass"
+
+
+def test_coning_in_verdict_from_the_template(reference_design):
+    from gearcad.checks.settings import resolve_settings
+
+    d = reference_design.replace(check={"coning_in_verdict": True})
+    assert resolve_settings(d).coning_in_verdict is True
+    assert resolve_settings(reference_design).coning_in_verdict is False
+
+
+def test_warnings_reach_the_report(reference_design):
+    """A design with a large neutral-length mismatch (three lobes) carries the warning."""
+    a = analyze(reference_design.replace(lobes=3, z_circular_spline=163), "exact", "envelope",
+                301)
+    assert any("neutral curve" in w for w in a.warnings)
+    assert all(isinstance(w, str) for w in a.warnings)

@@ -273,7 +273,9 @@ def report_dict(ctx: CheckContext) -> dict:
                 "clearance_right": sw.right.tolist(), "clearance_left": sw.left.tolist()},
         "coning": res["coning"],
         "trajectories": {"A_max_radius": float(np.hypot(*traj["A"].T).max()),
-                         "A_min_radius": float(np.hypot(*traj["A"].T).min())},
+                         "A_min_radius": float(np.hypot(*traj["A"].T).min()),
+                         "root_max_radius": float(max(np.hypot(*traj["E"].T).max(),
+                                                      np.hypot(*traj["M"].T).max()))},
     }
     m3 = res.get("mesh_3d")
     if m3 is not None:
