@@ -5,7 +5,7 @@ Each command lives in a module of its own in this package, with ``add_arguments(
 trimesh, matplotlib) are imported only by the command that needs them.
 
 Exit status: 0 success, 2 bad input or a failed solve or build (one line on stderr naming the
-key, flag or file), 130 interrupted.
+key, flag or file), 3 the checked set interferes (``check``, ``run``), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -35,7 +35,8 @@ OPTIONAL = {"build123d", "OCP", "ezdxf", "trimesh", "fcl", "manifold3d", "shapel
 
 EPILOG = ("Units: mm and rad inside; degrees only where a key or flag says so (_deg, --elev, "
           "--azim). Exit status: 0 done, 2 bad input or failed solve/build (one line on "
-          "stderr), 130 interrupted. Templates: see templates/ and docs/guide.md.")
+          "stderr), 3 the checked set interferes (check, run), 130 interrupted. Templates: see "
+          "templates/ and docs/guide.md.")
 
 
 def version() -> str:
