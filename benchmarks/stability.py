@@ -28,6 +28,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))          # this source tree's gearcad, wherever it runs from
 TAGS = ("OK", "INTERFERENCE", "INVALID_INPUT", "SOLVE_FAILED", "NOT_SOLID", "TIMEOUT", "CRASH")
 
 
