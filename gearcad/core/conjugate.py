@@ -276,7 +276,7 @@ def max_depth(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
     return best, best_t
 
 
-def _golden_max(kin, profile, pts, a, b, f_a, rr, rl, iters: int = 40):
+def _golden_max(kin, profile, pts, a, b, f_a, rr, rl, iters: int = 30):
     """Vectorised golden-section search for the largest depth of point ``pts[i]`` for ``t`` in
     ``[a[i], b[i]]``, one scan cell (``f_a``: the undeformed position at ``a``, the anchor of
     the exact kinematics' integral; ``rr``, ``rl``: the rims across the cell, which move by
