@@ -93,7 +93,7 @@ def child(seed: int, index: int, angles: int, solids: bool) -> dict:
 
 def run_one(seed: int, index: int, args) -> dict:
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", str(seed), str(index),
-           "--angles", str(args.angles)] + (["--solids"] if index < args.solids else [])
+           "--angles", str(args.angles)] + (["--solids", "1"] if index < args.solids else [])
     t0 = time.perf_counter()
     try:
         p = subprocess.run(cmd, capture_output=True, text=True, timeout=args.timeout,
