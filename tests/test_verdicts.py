@@ -1,5 +1,6 @@
 """Meshing verdicts that hold across the design domain: the 2D engine against an independent
-brute force (tests/brute_force.py) on designs at the corners of the domain."""
+brute force (tests/brute_force.py) on designs at the corners of the domain and seeded random
+ones (tests/designs.py)."""
 
 from __future__ import annotations
 
@@ -9,12 +10,12 @@ import numpy as np
 import pytest
 
 from brute_force import cs_polygon, side_clearances
-from designs import corner_designs
+from designs import corner_designs, random_designs
 from gearcad.checks.clearance import ClearanceEngine, sweep
 from gearcad.core.analysis import analyze
 from gearcad.core.kinematics import make_kinematics
 
-CORNERS = corner_designs()
+CORNERS = corner_designs() + random_designs(4, seed=21)
 
 
 def tolerance(c: float) -> float:
