@@ -56,6 +56,7 @@ class CSFlank:
     gap_kind: str                 # "crossing" | "common tangent" | "single arc"
     exact_points: np.ndarray      # contact points ordered from the root circle to the tip circle
     z2: int
+    notes: tuple = ()             # what the construction had to decide (shown as warnings)
 
     @cached_property
     def flank_deviation(self) -> float:
@@ -65,7 +66,7 @@ class CSFlank:
 
     @property
     def warnings(self) -> list[str]:
-        out = []
+        out = list(self.notes)
         dev = self.flank_deviation
         if dev > FLANK_DEVIATION_WARN:
             out.append(f"the fitted CS flank is {dev * 1e3:.2f} um from the exact conjugate "
@@ -145,6 +146,13 @@ def _arc_meets_radius(fit: CircleFit, radius: float, near, what: str):
     return p
 
 
+def _joinable(c1: CircleFit, c2: CircleFit) -> bool:
+    """Whether two fitted circles cross or have a common internal tangent (the two ways the
+    flank turns from the concave to the convex arc); neither when one holds the other."""
+    d = float(np.hypot(*(np.asarray(c2.center) - np.asarray(c1.center))))
+    return d >= abs(c1.radius - c2.radius)
+
+
 def _line_meets_radius(a, b, radius):
     """The point of the line a -> b (extended) at ``radius`` from the origin, nearest b."""
     a, b = np.asarray(a, float), np.asarray(b, float)
@@ -185,6 +193,12 @@ def build_cs_flank(concave_pts, convex_pts, exact_pts, root_radius, tip_radius,
                    max_gap: float = MAX_ARC_GAP) -> CSFlank:
     concave = fit_circle(concave_pts, "CS concave flank")
     convex = fit_circle(convex_pts, "CS convex flank") if len(convex_pts) >= 3 else None
+    notes = []
+    if convex is not None and not _joinable(concave, convex):
+        notes.append(f"the CS convex arc fit (radius {convex.radius:.3f} mm, "
+                     f"{convex.n_points} points) neither crosses the concave arc nor can be "
+                     f"bridged to it: the concave arc runs on to the tip circle")
+        convex = None
     if tip_radius <= fs_root_path_radius:
         raise DesignError(f"circular_spline.tip_radius = {tip_radius:.5f}: must clear the FS root "
                           f"path (radius {fs_root_path_radius:.5f} mm)")
@@ -233,4 +247,5 @@ def build_cs_flank(concave_pts, convex_pts, exact_pts, root_radius, tip_radius,
                    tip_radius=float(tip_radius), fs_tip_path_radius=float(fs_tip_path_radius),
                    fs_root_path_radius=float(fs_root_path_radius), p_root=tp(p_root),
                    p_concave_end=tp(p_end), p_convex_start=tp(p_start), p_tip=tp(p_tip),
-                   gap=gap, gap_kind=kind, exact_points=exact_pts[order], z2=z2)
+                   gap=gap, gap_kind=kind, exact_points=exact_pts[order], z2=z2,
+                   notes=tuple(notes))
