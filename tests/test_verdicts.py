@@ -100,3 +100,17 @@ def test_warnings_reach_the_report(reference_design):
                 301)
     assert any("neutral curve" in w for w in a.warnings)
     assert all(isinstance(w, str) for w in a.warnings)
+
+
+def test_cs_outline_closed_when_the_convex_fit_cannot_join():
+    """A three-lobe design whose convex fit (7 points, radius ~200 mm) holds the concave circle:
+    no crossing and no internal tangent. The concave arc runs on to the tip circle, the
+    outline stays closed, and the user is told."""
+    from gearcad.core.geometry2d import chain_gaps
+
+    d = random_designs(1, seed=2)[0]
+    a = analyze(d, "exact", "envelope", 1001)
+    assert a.cs.convex is None
+    assert any("neither crosses" in w for w in a.warnings)
+    gap, _ = chain_gaps(a.cs.space_chain(), closed=False)
+    assert gap < 1e-9
