@@ -5,8 +5,9 @@ Each command lives in a module of its own in this package, with ``add_arguments(
 trimesh, matplotlib) are imported only by the command that needs them.
 
 Exit status: 0 success, 2 bad input or a failed solve or build (one line on stderr naming the
-key, flag or file), 130 interrupted (SIGINT, Ctrl-C), 143 terminated (SIGTERM). An interrupted or
-terminated command leaves its output root as it was (:mod:`gearcad.core.outputs`).
+key, flag or file), 3 the checked set interferes (``check``, ``run``), 130 interrupted
+(SIGINT, Ctrl-C), 143 terminated (SIGTERM). An interrupted or terminated command leaves its
+output root as it was (:mod:`gearcad.core.outputs`).
 """
 
 from __future__ import annotations
@@ -39,8 +40,8 @@ OPTIONAL = {"build123d", "OCP", "ezdxf", "trimesh", "fcl", "manifold3d", "shapel
 
 EPILOG = ("Units: mm and rad inside; degrees only where a key or flag says so (_deg, --elev, "
           "--azim). Exit status: 0 done, 2 bad input or failed solve/build (one line on "
-          "stderr), 130 interrupted, 143 terminated. Templates: see templates/ and "
-          "docs/guide.md.")
+          "stderr), 3 the checked set interferes (check, run), 130 interrupted, 143 "
+          "terminated. Templates: see templates/ and docs/guide.md.")
 
 #: the longest error line printed (a message quoting a hostile value stays readable)
 MAX_MESSAGE = 400

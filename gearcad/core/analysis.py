@@ -19,6 +19,12 @@ from gearcad.core.design import Design, g1_residuals
 from gearcad.core.errors import SolveError
 from gearcad.core.kinematics import Kinematics, make_kinematics
 from gearcad.core.profile import SEGMENTS, ToothProfile
+from gearcad.core.rim import rim_arcs, rim_path_radius
+
+#: the default CS tip circle clears the FS root path by at least this many modules
+TIP_MARGIN = 0.02
+#: a neutral-length mismatch above this fraction of the tooth pitch is warned about
+NEUTRAL_MISMATCH_WARN = 0.1
 
 
 @dataclass(frozen=True)
@@ -57,6 +63,21 @@ class ConjugateAnalysis:
                 })
         return out
 
+    @property
+    def warnings(self) -> list[str]:
+        """Everything the user should see about this analysis: the CS fit (few points,
+        ill-conditioned, flank deviation above 1 um) and a neutral-length mismatch above a
+        tenth of a tooth pitch (the exact principle then places the teeth out of step at
+        the minor axis)."""
+        out = list(self.cs.warnings)
+        d = self.design
+        mism = neutral_length_mismatch(self.kinematics.model)
+        if abs(mism) > NEUTRAL_MISMATCH_WARN * d.pitch:
+            out.append(f"the deformed neutral curve is {mism * 1e3:+.1f} um longer than 2 pi r_m "
+                       f"(over a tenth of the pitch): set wave_generator.preserve_neutral_length"
+                       f" = true to keep its length")
+        return out
+
     def derived(self) -> dict:
         d, p = self.design, self.profile
         tang, dbc = g1_residuals(d.module, d.tooth)
@@ -85,6 +106,7 @@ class ConjugateAnalysis:
                 "units": {"length": "mm", "angle": "rad"},
                 "derived": self.derived(), "regions": self.regions(),
                 "cs_flank": self.cs.as_dict(), "conjugate_points": self.conjugate_points(),
+                "warnings": self.warnings,
                 "timings_s": self.timings}
 
 
@@ -102,6 +124,21 @@ def tooth_point_path_radius(kin: Kinematics, points, cells: int = 4001) -> np.nd
         r = kin.pose(tt, increasing=True).place(pts[i:i + 1])[0]
         out[i] = np.hypot(r[:, 0], r[:, 1]).max()
     return out
+
+
+def fs_root_path_radius(kin: Kinematics, profile: ToothProfile, cells: int = 2001) -> float:
+    """Largest radius in S2 reached by the FS root over one lobe: the rim (the deformed
+    neutral curve offset by ``ds``) and the joint E where the flank meets it
+    (:mod:`gearcad.core.rim`)."""
+    lo, hi = kin.lobe
+    phi = kin.pose(np.linspace(lo, hi, cells), increasing=True).phi
+    rim = rim_arcs(kin, profile, phi, ahead=True)
+    pose = kin.pose_at_phi(phi)
+    c, s = np.cos(pose.psi), np.sin(pose.psi)
+    ex, ey = rim.joint[:, 0], rim.joint[:, 1]
+    x2 = ex * c + ey * s + pose.o2[0]
+    y2 = -ex * s + ey * c + pose.o2[1]
+    return float(max(np.hypot(x2, y2).max(), rim_path_radius(kin, profile.tooth.ds)))
 
 
 def flank_masks(roots: Roots, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -130,9 +167,8 @@ def analyze(design: Design, principle: str = "exact", theory: str = "envelope",
     covered = depth > COVER_TOL
     t2 = time.perf_counter()
     # CS root and tip circles
-    tip_r, tip_l, root = tooth_point_path_radius(
-        kin, [profile.A, (-profile.A[0], profile.A[1]), profile.D])
-    fs_tip, fs_root = float(max(tip_r, tip_l)), float(root)
+    tip_r, tip_l = tooth_point_path_radius(kin, [profile.A, (-profile.A[0], profile.A[1])])
+    fs_tip, fs_root = float(max(tip_r, tip_l)), fs_root_path_radius(kin, profile)
     root_radius = fs_tip + design.root_clearance
     free = ~covered & (roots.radius <= root_radius)
     concave_m, convex_m = flank_masks(roots, free)
@@ -141,10 +177,9 @@ def analyze(design: Design, principle: str = "exact", theory: str = "envelope",
                          f"(region 1 of the FS convex arc); the tooth does not mesh")
     if design.cs_tip_radius is not None:
         tip_radius = design.cs_tip_radius
-    elif convex_m.any():
-        tip_radius = float(roots.radius[convex_m].min())
     else:
-        tip_radius = float(roots.radius[free].min())
+        lowest = float(roots.radius[convex_m if convex_m.any() else free].min())
+        tip_radius = max(lowest, fs_root + TIP_MARGIN * design.module)
     contact = free & (roots.radius >= tip_radius - 1e-12)
     concave_m &= contact
     convex_m &= contact

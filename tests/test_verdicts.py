@@ -1,0 +1,116 @@
+"""Meshing verdicts that hold across the design domain: the 2D engine against an independent
+brute force (tests/brute_force.py) on designs at the corners of the domain and seeded random
+ones (tests/designs.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from brute_force import cs_polygon, side_clearances
+from designs import corner_designs, random_designs
+from gearcad.checks.clearance import ClearanceEngine, sweep
+from gearcad.core.analysis import analyze
+from gearcad.core.kinematics import make_kinematics
+
+CORNERS = corner_designs() + random_designs(4, seed=21)
+
+
+def tolerance(c: float) -> float:
+    """0.3 um, or 2 % where deeper than 5 um."""
+    return max(3e-4, 0.02 * abs(c)) if c < -5e-3 else 3e-4
+
+
+@pytest.mark.parametrize("design", CORNERS, ids=[d.name for d in CORNERS])
+def test_engine_matches_brute_force(design):
+    """Minimum clearance within 0.3 um (2 % deeper than 5 um), at the same tooth position and
+    side; and nowhere over the lobe does the brute force find a worse position."""
+    a = analyze(design, "exact", "envelope", 301)
+    kin = make_kinematics(design, "exact")
+    eng = ClearanceEngine(a.profile, a.cs, kin)
+    sw = sweep(eng, 31)
+    both = sw.both
+    k = np.unravel_index(int(np.argmin(both)), both.shape)
+    phi_w, c_w = float(sw.phi[k]), float(both[k])
+    side_w = 0 if sw.right[k] <= sw.left[k] else 1
+    poly = cs_polygon(a.cs)
+    br = side_clearances(kin, a.profile, a.cs, phi_w, cs_poly=poly)
+    assert br[side_w] == pytest.approx(c_w, abs=tolerance(c_w)), (phi_w, br, c_w)
+    if abs(br[0] - br[1]) > 2 * tolerance(c_w):
+        assert int(np.argmin(br)) == side_w
+    # a scan of the engagement zone: the engine agrees where it matters, and the brute force
+    # finds no position worse than the engine's worst
+    half = math.pi / design.lobes
+    phis = np.concatenate([np.linspace(-half * 0.6, half * 0.6, 17),
+                           phi_w + np.linspace(-0.02, 0.02, 5)])
+    right, left = eng.clearance(phis)
+    for phi, er, el in zip(phis, right, left):
+        b = side_clearances(kin, a.profile, a.cs, float(phi), cs_poly=poly)
+        for e, bb in ((er, b[0]), (el, b[1])):
+            if min(e, bb) < 0.02:
+                assert e == pytest.approx(bb, abs=tolerance(min(e, bb))), (phi, e, bb)
+        assert min(b) >= c_w - tolerance(c_w)
+
+
+# ---------------------------------------------------------------------------------------------
+# one verdict: exit status, verdict line, warnings
+
+
+def test_exit_status_and_verdict_line(tmp_path, reference_path, capsys):
+    """The reference meshes (exit 0) although a coning section 3 % deeper interferes: the
+    coning verdict has its own line and stays out of the exit status unless asked for; with
+    --coning-verdict the same run exits 3 and the last line says how deep and where."""
+    import json
+
+    from gearcad.cli import main
+
+    args = ["check", str(reference_path), "--out", str(tmp_path), "--no-3d", "--angles", "31",
+            "--coning", "1.03", "1.0", "1.0", "--backlash-teeth", "2", "--samples", "301"]
+    assert main(args) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert out[-1].startswith("VERDICT: meshes.")
+    assert any(ln.startswith("  coning: coning sections interfere") and "not in the verdict"
+               in ln for ln in out)
+    rep = json.loads((tmp_path / "hd20-i80-reference" / "check" / "report.json").read_text())
+    s = rep["summary"]
+    assert s["verdict"] == "pass" and s["coning_verdict"] == "interference"
+    assert s["mesh_3d"] == "not run" and "rule" in s and isinstance(rep["warnings"], list)
+    assert main(args + ["--coning-verdict"]) == 3
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert last.startswith("VERDICT: interferes.") and "um deep" in last and "tooth" in last
+    rep = json.loads((tmp_path / "hd20-i80-reference" / "check" / "report.json").read_text())
+    assert rep["summary"]["verdict"] == "interference"
+    assert rep["summary"]["coning_verdict"] == "interference"
+    assert rep["summary"]["design_verdict"] == "pass"
+
+
+def test_coning_in_verdict_from_the_template(reference_design):
+    from gearcad.checks.settings import resolve_settings
+
+    d = reference_design.replace(check={"coning_in_verdict": True})
+    assert resolve_settings(d).coning_in_verdict is True
+    assert resolve_settings(reference_design).coning_in_verdict is False
+
+
+def test_warnings_reach_the_report(reference_design):
+    """A design with a large neutral-length mismatch (three lobes) carries the warning."""
+    a = analyze(reference_design.replace(lobes=3, z_circular_spline=163), "exact", "envelope",
+                301)
+    assert any("neutral curve" in w for w in a.warnings)
+    assert all(isinstance(w, str) for w in a.warnings)
+
+
+def test_cs_outline_closed_when_the_convex_fit_cannot_join():
+    """A three-lobe design whose convex fit (7 points, radius ~200 mm) holds the concave circle:
+    no crossing and no internal tangent. The concave arc runs on to the tip circle, the
+    outline stays closed, and the user is told."""
+    from gearcad.core.geometry2d import chain_gaps
+
+    d = random_designs(1, seed=2)[0]
+    a = analyze(d, "exact", "envelope", 1001)
+    assert a.cs.convex is None
+    assert any("neither crosses" in w for w in a.warnings)
+    gap, _ = chain_gaps(a.cs.space_chain(), closed=False)
+    assert gap < 1e-9
