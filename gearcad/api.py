@@ -322,7 +322,9 @@ def _check_job(design, a, out_dir, angles, principle, run_3d, progress, worker, 
 
 
 def exit_status(result: dict) -> int:
-    """The exit status of a job or check result: 0 when the set meshes (or was not checked),
-    3 when it interferes beyond the tolerance."""
-    summ = (result.get("check") or {}).get("summary") or result.get("summary") or {}
-    return 3 if summ.get("verdict") == "interference" else 0
+    """The exit status of a job result: 0 when the set meshes (or was not checked), 3 when it
+    interferes beyond the tolerance (as :func:`gearcad.checks.pipeline.exit_status`)."""
+    from gearcad.checks.pipeline import exit_status as report_status
+
+    check = result.get("check")
+    return report_status(check) if check and "summary" in check else 0

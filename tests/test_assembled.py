@@ -24,13 +24,17 @@ def built(reference_design, exact_analysis):
 
 
 def _bottom_face(shape):
-    """The planar face at z = 0 (the part's plan)."""
+    """The planar faces at z = 0 (the part's plan; a toothed end face comes in sectors), as one
+    compound."""
+    from OCP.BRep import BRep_Builder
     from OCP.BRepAdaptor import BRepAdaptor_Surface
     from OCP.GeomAbs import GeomAbs_Plane
     from OCP.TopAbs import TopAbs_FACE
     from OCP.TopExp import TopExp_Explorer
-    from OCP.TopoDS import TopoDS
+    from OCP.TopoDS import TopoDS, TopoDS_Compound
 
+    out, builder, found = TopoDS_Compound(), BRep_Builder(), 0
+    builder.MakeCompound(out)
     ex = TopExp_Explorer(shape, TopAbs_FACE)
     while ex.More():
         f = TopoDS.Face(ex.Current())
@@ -42,9 +46,11 @@ def _bottom_face(shape):
             g = GProp_GProps()
             BRepGProp.SurfaceProperties_s(f, g)
             if abs(g.CentreOfMass().Z()) < 1e-9:
-                return f
+                builder.Add(out, f)
+                found += 1
         ex.Next()
-    raise AssertionError("no face at z = 0")
+    assert found, "no face at z = 0"
+    return out
 
 
 def _common_area(a, b) -> float:
