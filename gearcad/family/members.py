@@ -1,4 +1,4 @@
-"""Gear families: one base design and a list of members that override some of its keys.
+"""Gear families: one base design and members that override some of its keys.
 
 A family template (TOML)::
 
@@ -7,25 +7,35 @@ A family template (TOML)::
     base = "hd20-i80-reference.toml"     # relative to the family file
     scale_tooth_with_module = true        # tooth lengths (and an explicit w0) follow the module
 
-    [[member]]
-    name = "hd14-i80"
-    gear = { module = 0.2286 }
+    [sweep]                               # optional: members from ranges (gearcad.family.sweep)
+    name = "hd{size}-i80"
+    size = [14, 17, 20]
 
-Each member is the base template deep-merged with the member's tables, validated like any
-design (a bad member is named in the one-line error). With ``scale_tooth_with_module`` every
-tooth length the member does not set itself is scaled by ``module / base module``: the
-double-arc tooth is proportional to the module.
+    [[member]]                            # optional: members written out one by one
+    name = "hd25-i80"
+    gear = { module = 0.3969 }
+
+Each member is the base template deep-merged with the member's tables (a sweep's values
+included), validated like any design. A member that fails validation does not stop the
+family: it keeps its one-line error and is reported as ``INVALID_INPUT``. With
+``scale_tooth_with_module`` every tooth length the member does not set itself is scaled by
+``module / base module``: the double-arc tooth is proportional to the module. Every float is
+written rounded to what it means (lengths to the nanometre), without binary noise.
 """
 
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 from gearcad.core.design import Design, design_from_dict, read_toml
 from gearcad.core.errors import DesignError
+from gearcad.family.sweep import (HELPER_KEYS, NOMINAL_NOTE, apply_size_helper, clean_template,
+                                  expand_sweep)
 
 TOOTH_LENGTHS = ("ha", "h", "ds", "rho_a", "rho_f", "la", "Xa", "lf", "Xf", "hl")
 FAMILY_KEYS = {"name", "base", "scale_tooth_with_module"}
@@ -34,8 +44,21 @@ FAMILY_KEYS = {"name", "base", "scale_tooth_with_module"}
 @dataclass(frozen=True)
 class FamilyMember:
     name: str
-    raw: dict          # the member's full template, ready to write as TOML
-    design: Design
+    raw: dict                      # the member's full template, ready to write as TOML
+    design: Design | None          # None when the member failed validation
+    error: str = ""                # the one-line validation error, if any
+    swept: dict = field(default_factory=dict)   # the swept values (dotted keys), if any
+    nominal: bool = False          # made by the size helper (nominal derived values)
+
+    def content_hash(self, options: dict) -> str:
+        """A hash of the resolved design and the run options: equal hashes, equal outputs."""
+        if self.design is not None:
+            d = dataclasses.asdict(self.design)
+            d.pop("source", None)
+        else:
+            d = {"invalid": self.raw}
+        blob = json.dumps({"design": d, "options": options}, sort_keys=True, default=repr)
+        return hashlib.sha256(blob.encode()).hexdigest()
 
 
 @dataclass(frozen=True)
@@ -43,6 +66,8 @@ class Family:
     name: str
     source: str
     members: tuple[FamilyMember, ...]
+    swept_keys: tuple[str, ...] = ()
+    nominal_note: str = ""
 
 
 def _merge(base: dict, over: dict) -> dict:
@@ -56,32 +81,49 @@ def _merge(base: dict, over: dict) -> dict:
 
 
 def expand_member(base: dict, member: dict, scale: bool) -> dict:
-    raw = _merge(base, {k: v for k, v in member.items() if k != "name"})
+    """The full template of one member: the base with the member's tables merged over it, the
+    size helper applied and the tooth scaled with the module; floats rounded to their meaning."""
+    own = {k: v for k, v in member.items() if k not in ("name", "swept", *HELPER_KEYS)}
+    raw = _merge(base, own)
     raw["name"] = member["name"]
+    if any(member.get(k) is not None for k in HELPER_KEYS):
+        apply_size_helper(raw, member.get("size"), member.get("ratio"), base.get("gear", {}))
     m0 = base.get("gear", {}).get("module")
     m1 = raw.get("gear", {}).get("module")
     if scale and m0 and m1 and m1 != m0:
         f = m1 / m0
-        own = member.get("tooth", {})
+        mine = member.get("tooth", {})
         for key in TOOTH_LENGTHS:
-            if key in raw.get("tooth", {}) and key not in own:
+            if key in raw.get("tooth", {}) and key not in mine:
                 raw["tooth"][key] = raw["tooth"][key] * f
         wg = raw.get("wave_generator", {})
         if "w0" in wg and "w0" not in member.get("wave_generator", {}):
             wg["w0"] = wg["w0"] * f
-    return raw
+    return clean_template(raw)
+
+
+def _check_name(name, i: int, seen: set) -> None:
+    if not isinstance(name, str) or not name:
+        raise DesignError(f"member {i + 1}: missing name")
+    if name in seen:
+        raise DesignError(f"member {name!r}: the name is used twice")
+    if "/" in name or "\\" in name or name.startswith(".") or name.strip() != name:
+        raise DesignError(f"member {name!r}: a name may not contain '/' or start with '.'")
+    seen.add(name)
 
 
 def load_family(path: str | Path) -> Family:
+    """Read a family file. Errors in the family file itself raise a one-line DesignError; a
+    member that fails validation is kept with its error."""
     p = Path(path)
     raw = read_toml(p, "family template")
     fam = raw.get("family")
     if not isinstance(fam, dict):
         raise DesignError(f"{p.name}: missing [family] table")
-    unknown = set(raw) - {"family", "member"}
+    unknown = set(raw) - {"family", "member", "sweep"}
     if unknown:
         raise DesignError(f"{p.name}: unknown top-level key {sorted(unknown)[0]!r} "
-                          f"(a family has [family] and [[member]])")
+                          f"(a family has [family], [sweep] and [[member]])")
     bad = set(fam) - FAMILY_KEYS
     if bad:
         raise DesignError(f"family.{sorted(bad)[0]}: unknown key (known: "
@@ -89,6 +131,8 @@ def load_family(path: str | Path) -> Family:
     for key in ("name", "base"):
         if not isinstance(fam.get(key), str) or not fam[key]:
             raise DesignError(f"family.{key}: missing or not a string")
+    if "/" in fam["name"] or fam["name"].startswith("."):
+        raise DesignError(f"family.name = {fam['name']!r}: may not contain '/' or start with '.'")
     base_path = (p.parent / fam["base"]).resolve()
     if not base_path.is_file():
         raise DesignError(f"family.base = {fam['base']!r}: no such file")
@@ -96,43 +140,40 @@ def load_family(path: str | Path) -> Family:
     scale = fam.get("scale_tooth_with_module", True)
     if not isinstance(scale, bool):
         raise DesignError(f"family.scale_tooth_with_module = {scale!r}: must be true or false")
-    members = raw.get("member")
-    if not isinstance(members, list) or not members:
-        raise DesignError(f"{p.name}: no [[member]] tables")
+    specs: list[dict] = []
+    swept_keys: list[str] = []
+    if "sweep" in raw:
+        specs += expand_sweep(raw["sweep"], fam["name"])
+        swept_keys = list(specs[0]["swept"]) if specs else []
+    members = raw.get("member", [])
+    if not isinstance(members, list):
+        raise DesignError(f"{p.name}: member must be an array of tables ([[member]])")
+    specs += members
+    if not specs:
+        raise DesignError(f"{p.name}: no members (add a [sweep] table or [[member]] tables)")
     seen: set[str] = set()
     out = []
-    for i, mem in enumerate(members):
-        name = mem.get("name")
-        if not isinstance(name, str) or not name:
-            raise DesignError(f"member {i + 1}: missing name")
-        if name in seen:
-            raise DesignError(f"member {name!r}: the name is used twice")
-        if "/" in name or name.startswith("."):
-            raise DesignError(f"member {name!r}: a name may not contain '/' or start with '.'")
-        seen.add(name)
-        full = expand_member(base, mem, scale)
+    for i, mem in enumerate(specs):
+        if not isinstance(mem, dict):
+            raise DesignError(f"member {i + 1}: must be a table")
+        _check_name(mem.get("name"), i, seen)
+        name = mem["name"]
+        nominal = any(mem.get(k) is not None for k in HELPER_KEYS)
+        swept = dict(mem.get("swept", {}))
+        for k in HELPER_KEYS:
+            if k in mem and k not in swept:
+                swept[k] = mem[k]
+                if k not in swept_keys:
+                    swept_keys.append(k)
+        full: dict = {"name": name}
         try:
+            full = expand_member(base, mem, scale)
             design = design_from_dict(full, source=f"{p}#{name}")
+            error = ""
         except DesignError as exc:
-            raise DesignError(f"member {name!r}: {exc}") from None
-        out.append(FamilyMember(name=name, raw=full, design=design))
-    return Family(name=fam["name"], source=str(p), members=tuple(out))
-
-
-def member_summary_row(result: dict[str, Any]) -> dict[str, Any]:
-    """One row of the family table from a member's pipeline result (analysis part)."""
-    a = result.get("analysis", {})
-    chk = (result.get("check") or {}).get("summary") or {}
-    cc, cv = a.get("concave") or {}, a.get("convex") or {}
-    return {"name": result.get("name"), "status": result.get("status"),
-            "seconds": result.get("seconds"),
-            "concave_radius": cc.get("radius"), "concave_max_dev_um":
-                None if cc.get("max_deviation") is None else cc["max_deviation"] * 1e3,
-            "convex_radius": cv.get("radius"), "convex_max_dev_um":
-                None if cv.get("max_deviation") is None else cv["max_deviation"] * 1e3,
-            "cs_root_radius": a.get("root_radius"), "cs_tip_radius": a.get("tip_radius"),
-            "files": len(result.get("build") or {}),
-            "min_clearance_um": None if chk.get("min_clearance") is None
-            else chk["min_clearance"] * 1e3,
-            "mesh_verdict": chk.get("verdict"),
-            "message": result.get("message", "")}
+            design, error = None, f"member {name!r}: {exc}"
+        out.append(FamilyMember(name=name, raw=full, design=design, error=error, swept=swept,
+                                nominal=nominal))
+    return Family(name=fam["name"], source=str(p), members=tuple(out),
+                  swept_keys=tuple(swept_keys),
+                  nominal_note=NOMINAL_NOTE if any(m.nominal for m in out) else "")

@@ -1,139 +1,257 @@
-"""``gearcad family FAMILY.toml``: a whole gear family, members in parallel.
+"""``gearcad family FAMILY.toml``: a whole gear family, members in parallel, resumable.
 
-Every member runs the main job (``gearcad run``) in a process of its own, with a timeout, so a
-kernel crash or a runaway member cannot take the batch down; failures are tagged
-(``INVALID_INPUT``, ``SOLVE_FAILED``, ``NOT_SOLID``, ``TIMEOUT``, ``CRASH``) with their one-line message. Output:
+Every member runs the main job (``gearcad run``) in a process of its own, with a timeout, on a
+local process pool or a Dask cluster (:mod:`gearcad.family.executors`). Output:
 
-    out/<family>/<member>.toml        the expanded member template (re-runnable on its own)
-    out/<family>/<member>/...         that member's analysis, solids and report
-    out/<family>/<member>.log         what the member printed
-    out/<family>/family.json, summary.csv, family.png
+    out/<family>/<member>.toml               the expanded member template (re-runnable alone)
+    out/<family>/<member>/...                that member's analysis, solids and report
+    out/<family>/<member>/family-member.json its outcome and the hash of its inputs
+    out/<family>/<member>.log                what the member printed
+    out/<family>/manifest.csv, manifest.json, summary.csv, family.png
+
+Resume: each member's resolved design and the run options have a content hash. A member whose
+hash is unchanged and whose outputs are complete and valid is not run again; an interrupted
+family (Ctrl-C, a killed process) thus completes on the next run, with the manifest of an
+uninterrupted run apart from timings. ``--force`` runs every member again.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import json
-import os
-import subprocess
-import sys
+import shutil
 import time
-from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 import tomli_w
 
 from gearcad.core import outputs as atomic
-from gearcad.pictures.figures import save_figure
-from gearcad.family.members import load_family, member_summary_row
+from gearcad.core.errors import DesignError
+from gearcad.family.executors import DaskCluster, ProcessPool
+from gearcad.family.manifest import (COMPLETED, counts_text, member_row, plot_family,
+                                     write_manifest)
+from gearcad.family.members import Family, FamilyMember, load_family
+from gearcad.family.progress import make_progress
+
+RECORD = "family-member.json"
+OPTION_KEYS = ("principle", "samples", "formats", "angles", "no_3d", "skip_build", "skip_check")
 
 
-def _member_command(toml_path: Path, out_root: Path, args) -> list[str]:
-    cmd = [sys.executable, "-m", "gearcad", "run", str(toml_path), "--out", str(out_root),
-           "--principle", args.principle, "--samples", str(args.samples), "--formats",
-           args.formats, "--angles", str(args.angles)]
-    for flag in ("no_3d", "skip_build", "skip_check"):
-        if getattr(args, flag):
-            cmd.append("--" + flag.replace("_", "-"))
-    return cmd
+def run_options(args) -> dict:
+    """The options that shape a member's outputs (they enter the content hash)."""
+    return {k: getattr(args, k) for k in OPTION_KEYS}
 
 
-def _tag(rc: int, status_file: Path) -> str:
-    if rc == 0:
-        return "OK"
-    if rc == 2 and status_file.is_file():
-        return json.loads(status_file.read_text()).get("status", "FAILED")
-    return "CRASH"
+def member_toml(fam: Family, member: FamilyMember) -> str:
+    head = f"# member {member.name!r} of the gear family {fam.name!r}, written by gearcad family\n"
+    if member.nominal:
+        head += "# size/ratio helper: nominal derived values, not vendor data\n"
+    return head + tomli_w.dumps(member.raw)
 
 
-def run_member(member, out_root: Path, args) -> dict:
-    toml_path = out_root / f"{member.name}.toml"
-    atomic.write_text(toml_path, "# expanded gear-family member, written by gearcad family\n"
-                      + tomli_w.dumps(member.raw))
-    t0 = time.perf_counter()
-    log_path = out_root / f"{member.name}.log"
-    status_file = out_root / f".{member.name}.status.json"
-    status_file.unlink(missing_ok=True)
-    env = dict(os.environ, GEARCAD_STATUS_FILE=str(status_file))
+def _read_json(path: Path):
     try:
-        proc = subprocess.run(_member_command(toml_path, out_root, args), capture_output=True,
-                              text=True, timeout=args.timeout, env=env)
-        status = _tag(proc.returncode, status_file)
-        status_file.unlink(missing_ok=True)
-        log = proc.stdout + proc.stderr
-        message = proc.stderr.strip().splitlines()[-1] if proc.returncode else ""
-    except subprocess.TimeoutExpired as exc:
-        status = "TIMEOUT"
-        log = (exc.stdout or b"").decode(errors="replace") if isinstance(exc.stdout, bytes) \
-            else (exc.stdout or "")
-        message = f"no result within {args.timeout:.0f} s"
-    atomic.write_text(log_path, log)
-    result = {"name": member.name, "status": status, "message": message,
-              "seconds": round(time.perf_counter() - t0, 2)}
-    res_file = out_root / member.name / "result.json"
-    if status == "OK" and res_file.is_file():
-        result.update({k: v for k, v in json.loads(res_file.read_text()).items()
-                       if k not in ("name", "status", "message", "seconds")})
-    return result
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
 
 
-def plot_family(rows: list[dict], path: Path) -> None:
-    import matplotlib
+def outputs_complete(member_dir: Path, result: dict, options: dict) -> bool:
+    """Every file the member's run should have written is there, non-empty, and its JSON
+    parses."""
+    need = ["result.json", "analysis.json", "conjugate.png"]
+    if not options["skip_check"]:
+        need += ["check/report.json", "check/report.html"]
+    if not options["skip_build"]:
+        built = result.get("build")
+        if not isinstance(built, dict) or not built:
+            return False
+        need += list(built)
+    for rel in need:
+        f = member_dir / rel
+        if not f.is_file() or f.stat().st_size == 0:
+            return False
+        if f.suffix == ".json" and _read_json(f) is None:
+            return False
+    return True
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    ok = [r for r in rows if r["status"] == "OK" and r["concave_radius"] is not None]
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
-    names = [r["name"] for r in ok]
-    x = range(len(ok))
-    ax1.bar([i - 0.2 for i in x], [r["concave_radius"] for r in ok], 0.4, label="concave")
-    ax1.bar([i + 0.2 for i in x], [r["convex_radius"] or 0 for r in ok], 0.4, label="convex")
-    ax1.set_xticks(list(x), names, rotation=30, ha="right", fontsize=8)
-    ax1.set_ylabel("fitted CS arc radius (mm)")
-    ax1.legend()
-    ax1.set_title("CS flank arcs per member")
-    ax2.bar([i - 0.2 for i in x], [r["concave_max_dev_um"] for r in ok], 0.4, label="concave")
-    ax2.bar([i + 0.2 for i in x], [r["convex_max_dev_um"] or 0 for r in ok], 0.4,
-            label="convex")
-    ax2.set_xticks(list(x), names, rotation=30, ha="right", fontsize=8)
-    ax2.set_ylabel("max deviation of the fit (um)")
-    ax2.legend()
-    ax2.set_title("fit quality per member")
-    fig.tight_layout()
-    save_figure(fig, path, dpi=110)
+def reusable(member: FamilyMember, member_dir: Path, digest: str, options: dict):
+    """The stored record and result of a finished member with these inputs, or None."""
+    rec = _read_json(member_dir / RECORD)
+    if not isinstance(rec, dict) or rec.get("hash") != digest or rec.get("status") \
+            not in COMPLETED:
+        return None
+    result = _read_json(member_dir / "result.json")
+    if not isinstance(result, dict) or result.get("name") != member.name:
+        return None
+    if not outputs_complete(member_dir, result, options):
+        return None
+    return rec, result
+
+
+def _last_line(log: str) -> str:
+    lines = [ln.strip() for ln in log.splitlines() if ln.strip()]
+    errs = [ln for ln in lines if ln.startswith("gearcad") and "error" in ln]
+    return (errs or lines or ["(no output)"])[-1][:500]
+
+
+def member_warnings(result: dict | None, log: str) -> list[str]:
+    """The member's warnings: ``result.json``'s ``warnings`` list where the run writes one,
+    else the distinct ``warning:`` lines it printed."""
+    if isinstance(result, dict) and isinstance(result.get("warnings"), list):
+        out = []
+        for w in result["warnings"]:
+            if isinstance(w, dict):
+                w = w.get("message") or w.get("text") or json.dumps(w, sort_keys=True)
+            out.append(str(w))
+        return out
+    seen: dict[str, None] = {}
+    for ln in log.splitlines():
+        s = ln.strip()
+        i = s.lower().find("warning:")
+        if i >= 0:
+            seen.setdefault(s[i + len("warning:"):].strip(), None)
+    return list(seen)
+
+
+def classify(out: dict, member_dir: Path, timeout: float) -> tuple[dict, dict | None]:
+    """The record of a member run (status, verdict, message, warnings) and its result."""
+    rc, log = out.get("rc"), out.get("log", "")
+    rec = {"status": "CRASH", "verdict": "", "message": "", "warnings": [], "rc": rc}
+    result = None
+    if out.get("timed_out"):
+        rec.update(status="TIMEOUT", message=f"no result within {timeout:g} s (stopped)")
+    elif rc == 2:
+        st = json.loads(out["status_file"]) if out.get("status_file") else None
+        if st:
+            rec.update(status=st.get("status", "CRASH"), message=st.get("message", ""))
+        else:
+            rec["message"] = _last_line(log)
+    elif rc in (0, 3):
+        result = _read_json(member_dir / "result.json")
+        if not isinstance(result, dict):
+            result = None
+        summ = ((result or {}).get("check") or {}).get("summary") or {}
+        verdict = summ.get("verdict") or ("interference" if rc == 3 else "")
+        warnings = member_warnings(result, log)
+        rec.update(verdict=verdict, warnings=warnings)
+        if rc == 3 or verdict == "interference":
+            rec.update(status="INTERFERENCE",
+                       message=summ.get("verdict_text") or "interference beyond the tolerance")
+        elif result is None:
+            rec["message"] = "finished without a readable result.json"
+        else:
+            rec.update(status="WARNINGS" if warnings else "OK",
+                       message="; ".join(warnings)[:500])
+    elif rc is not None and rc < 0:
+        rec["message"] = f"stopped by signal {-rc}"
+    elif rc == 130:
+        rec["message"] = "interrupted"
+    else:
+        rec["message"] = _last_line(log)
+    return rec, result
+
+
+def _executor(args):
+    if getattr(args, "scheduler", None):
+        try:
+            return DaskCluster(args.scheduler)
+        except ValueError as exc:
+            raise DesignError(str(exc)) from None
+    return ProcessPool(args.jobs)
+
+
+def check_args(args) -> None:
+    if args.jobs < 1:
+        raise DesignError(f"--jobs {args.jobs}: must be >= 1")
+    if not args.timeout > 0:
+        raise DesignError(f"--timeout {args.timeout:g}: must be > 0 s")
 
 
 def run_family(args) -> int:
-    """Run every member of the family file ``args.family``; ``args`` carries the CLI options."""
+    """Run every member of the family file ``args.family``; ``args`` carries the CLI options.
+    Exit status: 0 every member ran (OK or WARNINGS), 3 some member interferes, 1 some member
+    failed, 130 interrupted (the next run completes the family)."""
+    check_args(args)
     fam = load_family(args.family)
-    if args.jobs < 1:
-        raise ValueError("--jobs must be >= 1")
+    executor = _executor(args)
     out_root = Path(args.out) / fam.name
     out_root.mkdir(parents=True, exist_ok=True)
-    n = len(fam.members)
-    print(f"family {fam.name}: {n} members, {min(args.jobs, n)} at a time", flush=True)
+    options = run_options(args)
+    members = {m.name: m for m in fam.members}
+    records: dict[str, dict] = {}
+    results: dict[str, dict | None] = {}
+    jobs = []
     t0 = time.perf_counter()
-    results = {}
-    with ThreadPoolExecutor(max_workers=min(args.jobs, n)) as pool:
-        futures = {pool.submit(run_member, m, out_root, args): m.name for m in fam.members}
-        for k, fut in enumerate(as_completed(futures), 1):
-            r = fut.result()
-            results[r["name"]] = r
-            extra = f": {r['message']}" if r["message"] else ""
-            print(f"  [{k}/{n}] {r['name']}: {r['status']} in {r['seconds']:.1f} s{extra}",
-                  flush=True)
-    ordered = [results[m.name] for m in fam.members]
-    rows = [member_summary_row(r) for r in ordered]
-    atomic.write_json(out_root / "family.json", {"family": fam.name, "source": fam.source,
-                                                 "members": ordered})
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(rows[0]))
-    w.writeheader()
-    w.writerows(rows)
-    atomic.write_text(out_root / "summary.csv", buf.getvalue())
-    plot_family(rows, out_root / "family.png")
-    failed = [r for r in ordered if r["status"] != "OK"]
-    print(f"done in {time.perf_counter() - t0:.1f} s: {n - len(failed)} of {n} OK -> {out_root}")
-    return 1 if failed else 0
+    for m in fam.members:
+        digest = m.content_hash(options)
+        member_dir = out_root / m.name
+        if m.error:
+            atomic.write_text(out_root / f"{m.name}.log", m.error + "\n")
+            records[m.name] = {"name": m.name, "hash": digest, "status": "INVALID_INPUT",
+                               "verdict": "", "message": m.error, "warnings": [],
+                               "wall_time_s": 0.0}
+            results[m.name] = None
+            continue
+        found = None if args.force else reusable(m, member_dir, digest, options)
+        if found:
+            records[m.name], results[m.name] = found
+            continue
+        if member_dir.is_dir():
+            shutil.rmtree(member_dir)
+        text = member_toml(fam, m)
+        atomic.write_text(out_root / f"{m.name}.toml", text)
+        jobs.append({"name": m.name, "hash": digest, "toml": text, "options": options,
+                     "timeout": args.timeout, "out_root": str(out_root.resolve())})
+    reused = sum(1 for r in records.values() if r["status"] in COMPLETED)
+    print(f"family {fam.name}: {len(fam.members)} members, {len(jobs)} to run, {reused} "
+          f"reused (inputs unchanged, outputs complete), on {executor.label} -> {out_root}",
+          flush=True)
+    if fam.nominal_note:
+        print(f"  note: {fam.nominal_note}", flush=True)
+    for name, rec in records.items():
+        if rec["status"] == "INVALID_INPUT":
+            print(f"  {name}: INVALID_INPUT: {rec['message']}", flush=True)
+    done = 0
+    progress = make_progress(len(jobs))
+    try:
+        with progress:
+            for job, out in executor.run(jobs, out_root, progress.stage):
+                name = job["name"]
+                member_dir = out_root / name
+                atomic.write_text(out_root / f"{name}.log", out.get("log", ""))
+                rec, result = classify(out, member_dir, args.timeout)
+                rec = {"name": name, "hash": job["hash"], **rec,
+                       "wall_time_s": round(out.get("seconds", 0.0), 2)}
+                if rec["status"] in COMPLETED:
+                    atomic.write_json(member_dir / RECORD, rec)
+                records[name], results[name] = rec, result
+                done += 1
+                progress.finished(member_row(members[name], rec, result, fam.swept_keys),
+                                  rec["status"] not in COMPLETED)
+    except KeyboardInterrupt:
+        print(f"interrupted: {done} of {len(jobs)} members finished in this run; run the same "
+              "command again to complete the family (finished members are kept)", flush=True)
+        return 130
+    ordered = [records[m.name] for m in fam.members]
+    rows = [member_row(m, records[m.name], results[m.name], fam.swept_keys)
+            for m in fam.members]
+    elapsed = time.perf_counter() - t0
+    write_manifest(out_root, fam, rows, ordered, {
+        "executor": executor.label, "elapsed_s": round(elapsed, 2), "members_run": len(jobs),
+        "members_reused": reused, "options": options, "timeout_s": args.timeout})
+    plot_family(rows, fam, out_root / "family.png")
+    for r in rows:
+        if r["status"] != "OK":
+            extra = f" (max penetration {r['max_penetration_um']} um)" \
+                if r["status"] == "INTERFERENCE" and r["max_penetration_um"] is not None else ""
+            print(f"  {r['name']}: {r['status']}{extra}: {r['message']}", flush=True)
+    n = len(rows)
+    ok = sum(r["status"] == "OK" for r in rows)
+    print(f"done in {elapsed:.1f} s ({len(jobs)} run, {reused} reused): {ok} of {n} OK "
+          f"({counts_text(rows)}) -> {out_root}", flush=True)
+    if any(r["status"] not in COMPLETED for r in rows):
+        return 1
+    if any(r["status"] == "INTERFERENCE" for r in rows):
+        return 3
+    return 0
