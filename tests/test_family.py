@@ -31,11 +31,19 @@ def test_member_overrides_win():
     assert raw["name"] == "m" and base["tooth"]["h"] == 1.5   # base untouched
 
 
-def test_bad_member_is_named(tmp_path, reference_path):
+def test_bad_member_is_named_and_kept(tmp_path, reference_path):
     fam = tmp_path / "f.toml"
     fam.write_text(f'[family]\nname = "f"\nbase = "{reference_path}"\n'
                    '[[member]]\nname = "ok"\n[[member]]\nname = "bad"\ntooth = { Xa = 0.9 }\n')
-    with pytest.raises(DesignError, match="member 'bad': tooth.Xa"):
+    ok, bad = load_family(fam).members
+    assert ok.design is not None and not ok.error
+    assert bad.design is None and bad.error.startswith("member 'bad': tooth.Xa")
+
+
+def test_broken_family_file_is_refused(tmp_path, reference_path):
+    fam = tmp_path / "f.toml"
+    fam.write_text(f'[family]\nname = "f"\nbase = "{reference_path}"\nspeed = 3\n')
+    with pytest.raises(DesignError, match="family.speed: unknown key"):
         load_family(fam)
 
 
@@ -51,13 +59,13 @@ def test_family_batch_in_parallel(tmp_path, reference_path):
                         "--samples", "201"], capture_output=True, text=True, timeout=600)
     assert r.returncode == 1, r.stdout + r.stderr   # one member fails, cleanly
     root = tmp_path / "out" / "fam"
-    rows = {row["name"]: row for row in csv.DictReader(open(root / "summary.csv"))}
-    assert rows["a"]["status"] == "OK" and rows["b"]["status"] == "OK"
+    rows = {row["name"]: row for row in csv.DictReader(open(root / "manifest.csv"))}
+    assert rows["a"]["status"] in ("OK", "WARNINGS") and rows["b"]["status"] in ("OK", "WARNINGS")
     assert rows["tight"]["status"] == "SOLVE_FAILED"
     assert "max_arc_gap" in rows["tight"]["message"]
     # the smaller module gives proportionally smaller CS arcs
-    assert float(rows["b"]["concave_radius"]) == pytest.approx(
-        float(rows["a"]["concave_radius"]) * 0.25 / 0.3175, rel=2e-3)
+    assert float(rows["b"]["concave_radius_mm"]) == pytest.approx(
+        float(rows["a"]["concave_radius_mm"]) * 0.25 / 0.3175, rel=2e-3)
     member = json.loads((root / "a" / "analysis.json").read_text())
     assert member["name"] == "a"
     assert (root / "a.toml").read_text().count("[tooth]") == 1   # re-runnable member template
