@@ -75,6 +75,8 @@ class LiveProgress(PlainProgress):
         with self.lock:
             self.bar.update(self.task, state=f"running {len(self.running)}, "
                                              f"failed {self.failed}")
+            if not self.running:
+                return Group(self.bar)
             table = Table(show_header=True, header_style="dim", box=None, pad_edge=False)
             table.add_column("running member")
             table.add_column("stage")
