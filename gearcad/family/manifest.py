@@ -188,6 +188,12 @@ def plot_family(rows: list[dict], family, path: Path) -> None:
         ax.set_ylabel(ylabel)
         ax.set_title(title, fontsize=10)
         ax.grid(alpha=0.3)
+        ax.margins(y=0.2)
+    pen = [r["max_penetration_um"] for r in rows if r.get("max_penetration_um") is not None]
+    if pen and max(pen) > 10 * max(min(p for p in pen), 0.01):
+        # nanometre touches and deep interference in one panel: linear below 0.1 um
+        axes[0, 0].set_yscale("symlog", linthresh=0.1, linscale=0.6)
+        axes[0, 0].set_ylim(-0.01, max(pen) * 4)
     for ax in axes[1]:
         ax.set_xlabel(xlabel)
         if ticks is not None:
@@ -197,8 +203,9 @@ def plot_family(rows: list[dict], family, path: Path) -> None:
             axes[0, 0].annotate(r["status"] + (f" ({r['warnings']})" if r["status"] ==
                                                "WARNINGS" else ""),
                                 (x, r.get("max_penetration_um") or 0.0),
-                                textcoords="offset points", xytext=(4, 6), fontsize=7,
-                                color=COLOURS.get(r["status"], FAIL_COLOUR), rotation=20)
+                                textcoords="offset points", xytext=(5, -3), fontsize=7,
+                                color=COLOURS.get(r["status"], FAIL_COLOUR), rotation=0,
+                                annotation_clip=True)
     handles = [plt.Line2D([], [], ls="", marker="o", color=c, label=s)
                for s, c in COLOURS.items()]
     handles.append(plt.Line2D([], [], ls="", marker="x", color=FAIL_COLOUR, mew=2,
