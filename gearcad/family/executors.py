@@ -47,6 +47,21 @@ def stop_all() -> None:
             pass
 
 
+def code_digest() -> str:
+    """A digest of the gearcad source that runs the members: results of another code are not
+    reused, and a worker that runs other code than the client is refused."""
+    import hashlib
+
+    import gearcad
+
+    h = hashlib.sha256()
+    root = Path(gearcad.__file__).resolve().parent
+    for f in sorted(root.rglob("*.py")):
+        h.update(f.relative_to(root).as_posix().encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
 def stage_of(line: str) -> str | None:
     """The stage a progress line of ``gearcad run`` announces, or None."""
     m = _STAGE.match(line)
@@ -178,6 +193,12 @@ def run_member_remote(job: dict) -> dict:
         if st:
             publish(st)
 
+    digest = code_digest()
+    if job.get("code") and digest != job["code"]:
+        return {"rc": None, "timed_out": False, "seconds": 0.0, "status_file": None,
+                "files": {}, "log": "this worker runs another gearcad than the client "
+                                    f"(code {digest[:12]} vs {job['code'][:12]}): install "
+                                    "the same gearcad on the workers\n"}
     scratch = Path(tempfile.mkdtemp(prefix="gearcad-member-"))
     try:
         publish("starting")

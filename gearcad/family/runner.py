@@ -9,7 +9,8 @@ local process pool or a Dask cluster (:mod:`gearcad.family.executors`). Output:
     out/<family>/<member>.log                what the member printed
     out/<family>/manifest.csv, manifest.json, summary.csv, family.png
 
-Resume: each member's resolved design and the run options have a content hash. A member whose
+Resume: each member's resolved design, the run options and the gearcad code have a content
+hash. A member whose
 hash is unchanged and whose outputs are complete and valid is not run again; an interrupted
 family (Ctrl-C, a killed process) thus completes on the next run, with the manifest of an
 uninterrupted run apart from timings. ``--force`` runs every member again.
@@ -26,7 +27,7 @@ import tomli_w
 
 from gearcad.core import outputs as atomic
 from gearcad.core.errors import DesignError
-from gearcad.family.executors import DaskCluster, ProcessPool
+from gearcad.family.executors import DaskCluster, ProcessPool, code_digest
 from gearcad.family.manifest import (COMPLETED, counts_text, member_row, plot_family,
                                      write_manifest)
 from gearcad.family.members import Family, FamilyMember, load_family
@@ -178,13 +179,14 @@ def run_family(args) -> int:
     out_root = Path(args.out) / fam.name
     out_root.mkdir(parents=True, exist_ok=True)
     options = run_options(args)
+    code = code_digest()
     members = {m.name: m for m in fam.members}
     records: dict[str, dict] = {}
     results: dict[str, dict | None] = {}
     jobs = []
     t0 = time.perf_counter()
     for m in fam.members:
-        digest = m.content_hash(options)
+        digest = m.content_hash(dict(options, code=code))
         member_dir = out_root / m.name
         if m.error:
             atomic.write_text(out_root / f"{m.name}.log", m.error + "\n")
@@ -202,7 +204,8 @@ def run_family(args) -> int:
         text = member_toml(fam, m)
         atomic.write_text(out_root / f"{m.name}.toml", text)
         jobs.append({"name": m.name, "hash": digest, "toml": text, "options": options,
-                     "timeout": args.timeout, "out_root": str(out_root.resolve())})
+                     "timeout": args.timeout, "out_root": str(out_root.resolve()),
+                     "code": code})
     reused = sum(1 for r in records.values() if r["status"] in COMPLETED)
     print(f"family {fam.name}: {len(fam.members)} members, {len(jobs)} to run, {reused} "
           f"reused (inputs unchanged, outputs complete), on {executor.label} -> {out_root}",
@@ -239,7 +242,8 @@ def run_family(args) -> int:
     elapsed = time.perf_counter() - t0
     write_manifest(out_root, fam, rows, ordered, {
         "executor": executor.label, "elapsed_s": round(elapsed, 2), "members_run": len(jobs),
-        "members_reused": reused, "options": options, "timeout_s": args.timeout})
+        "members_reused": reused, "options": options, "timeout_s": args.timeout,
+        "gearcad_code": code[:16]})
     plot_family(rows, fam, out_root / "family.png")
     for r in rows:
         if r["status"] != "OK":
