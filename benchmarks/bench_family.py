@@ -84,10 +84,17 @@ def main(argv=None) -> int:
         for label, extra in runs:
             out = tmp / label.replace(" ", "_").replace(",", "")
             dt, stdout = timed(command(fam, out, light, *extra))
-            members = len(json.loads((out / "bench" / "manifest.json").read_text())["members"])
+            rows = json.loads((out / "bench" / "manifest.json").read_text())["members"]
+            bad = [r for r in rows if r["status"] not in ("OK", "WARNINGS", "INTERFERENCE")]
+            if bad:
+                raise SystemExit(f"{label}: {bad[0]['name']} {bad[0]['status']}: "
+                                 f"{bad[0]['message']}")
+            members = len(rows)
+            member_s = sum(r["wall_time_s"] for r in rows) / members
             results.append((label, members, dt))
             print(f"  {label:30s} {members} members in {dt:6.1f} s: "
-                  f"{members / dt * 60:6.1f} members/min", flush=True)
+                  f"{members / dt * 60:6.1f} members/min (one member {member_s:.1f} s)",
+                  flush=True)
         base = results[0][2]
         print("\n| executor | members | wall time (s) | members/min | speed-up |")
         print("|---|---:|---:|---:|---:|")

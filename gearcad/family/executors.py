@@ -294,14 +294,16 @@ class DaskCluster:
                 fut = client.submit(run_member_remote, job, pure=False,
                                     key=f"gearcad-member-{job['name']}-{job['hash'][:12]}")
                 futures[fut] = job
-            for fut in dask_completed(list(futures)):
-                job = futures[fut]
+            pending = dask_completed(list(futures))
+            for fut in pending:
+                job = futures.pop(fut)
                 try:
                     out = fut.result()
                 except Exception as exc:  # noqa: BLE001 - a lost worker, a broken task
                     out = {"rc": None, "log": f"{type(exc).__name__}: {exc}\n",
                            "timed_out": False, "seconds": 0.0, "status_file": None,
                            "files": {}}
+                fut.release()            # the member's files leave the worker's memory
                 member_dir = out_root / job["name"]
                 write_member_files(out.pop("files", {}), member_dir)
                 yield job, out

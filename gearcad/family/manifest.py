@@ -198,6 +198,8 @@ def plot_family(rows: list[dict], family, path: Path) -> None:
         ax.set_xlabel(xlabel)
         if ticks is not None:
             ax.set_xticks(xs, ticks, rotation=30, ha="right", fontsize=8)
+        elif len(set(xs)) <= 12:
+            ax.set_xticks(sorted(set(xs)))
     for x, r in zip(xs, rows):
         if r["status"] != "OK":
             axes[0, 0].annotate(r["status"] + (f" ({r['warnings']})" if r["status"] ==
