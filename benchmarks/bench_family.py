@@ -6,7 +6,9 @@ LocalCluster, in one run; then a resume demonstration (a batch killed part way a
 The family is a sweep of the reference design (ratios x kappa). Members run light by default
 (no solids, no 3D check) so that the figure measures the batch machinery and the parallelism,
 not one member's solids; ``--build`` adds the solids. The load average of the machine is
-printed with the figures: other work on the same cores lowers the speed-up.
+printed with the figures: other work on the same cores lowers the speed-up. The CPU time of
+each run (all its processes) per member shows what the batch machinery itself costs,
+whatever the load.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import signal
 import subprocess
@@ -45,10 +48,17 @@ def command(fam: Path, out: Path, light: list[str], *extra) -> list[str]:
             *extra]
 
 
+def _child_cpu() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
 def timed(cmd: list[str]) -> tuple[float, str]:
-    t0 = time.perf_counter()
+    """Wall time of ``cmd`` (the CPU time of it and all its processes in ``timed.cpu``)."""
+    t0, c0 = time.perf_counter(), _child_cpu()
     r = subprocess.run(cmd, capture_output=True, text=True)
     dt = time.perf_counter() - t0
+    timed.cpu = _child_cpu() - c0
     if r.returncode not in (0, 1, 3):
         raise SystemExit(f"family run failed ({r.returncode}):\n{r.stdout}\n{r.stderr}")
     return dt, r.stdout
@@ -91,16 +101,17 @@ def main(argv=None) -> int:
                                  f"{bad[0]['message']}")
             members = len(rows)
             member_s = sum(r["wall_time_s"] for r in rows) / members
-            results.append((label, members, dt))
+            results.append((label, members, dt, timed.cpu))
             print(f"  {label:30s} {members} members in {dt:6.1f} s: "
-                  f"{members / dt * 60:6.1f} members/min (one member {member_s:.1f} s)",
-                  flush=True)
+                  f"{members / dt * 60:6.1f} members/min (one member {member_s:.1f} s, "
+                  f"CPU {timed.cpu / members:.1f} s per member)", flush=True)
         base = results[0][2]
-        print("\n| executor | members | wall time (s) | members/min | speed-up |")
-        print("|---|---:|---:|---:|---:|")
-        for label, members, dt in results:
+        print("\n| executor | members | wall time (s) | members/min | speed-up | "
+              "CPU s per member |")
+        print("|---|---:|---:|---:|---:|---:|")
+        for label, members, dt, cpu in results:
             print(f"| {label} | {members} | {dt:.1f} | {members / dt * 60:.1f} | "
-                  f"{base / dt:.2f} |")
+                  f"{base / dt:.2f} | {cpu / members:.2f} |")
         print(f"load average after: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
 
         # resume: kill a 2-process batch after half of its members, run it again
