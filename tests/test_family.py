@@ -70,3 +70,17 @@ def test_family_batch_in_parallel(tmp_path, reference_path):
     assert member["name"] == "a"
     assert (root / "a.toml").read_text().count("[tooth]") == 1   # re-runnable member template
     assert (root / "family.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize("flags, msg", [
+    (["--jobs", "0"], "--jobs 0: must be >= 1"),
+    (["--timeout", "0"], "--timeout 0: must be > 0 s"),
+    (["--scheduler", "somewhere"], "--scheduler 'somewhere': use tcp://HOST:PORT or local:N"),
+    (["--scheduler", "local:0"], "--scheduler local:0: local:N needs N >= 1 workers"),
+])
+def test_bad_flags_are_named(tmp_path, reference_path, flags, msg):
+    fam = reference_path.parent / "hd-i80-family.toml"
+    r = subprocess.run([sys.executable, "-m", "gearcad", "family", str(fam), "--out",
+                        str(tmp_path), *flags], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and r.stderr.strip() == f"gearcad: error: {msg}", r.stderr
+    assert not any(tmp_path.iterdir())        # nothing written

@@ -136,7 +136,7 @@ def classify(out: dict, member_dir: Path, timeout: float) -> tuple[dict, dict | 
         verdict = summ.get("verdict") or ("interference" if rc == 3 else "")
         warnings = member_warnings(result, log)
         rec.update(verdict=verdict, warnings=warnings)
-        if rc == 3 or verdict == "interference":
+        if rc == 3 or str(verdict).lower().startswith("interf"):
             rec.update(status="INTERFERENCE",
                        message=summ.get("verdict_text") or "interference beyond the tolerance")
         elif result is None:
