@@ -112,7 +112,7 @@ def test_killed_batch_resumes_on_a_dask_cluster_as_if_never_interrupted(tmp_path
     out = tmp_path / "out"
     root = out / "batch"
     cmd = [sys.executable, "-m", "gearcad", "family", str(fam), "--out", str(out), *LIGHT,
-           "--jobs", "1"]
+           "--jobs", "2"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                             start_new_session=True)
     try:
