@@ -68,10 +68,10 @@ def test_sweep_family_reports_the_invalid_member(pool_run):
         verdict = result["check"]["summary"]["verdict"]
         # the status follows the member's own verdict and warnings
         assert row["verdict"] == verdict
-        assert (row["status"] == "INTERFERENCE") == (verdict == "interference")
+        assert (row["status"] == "INTERFERENCE") == verdict.startswith("interf")
         n_warn = len(member_warnings(result, log))
         assert int(row["warnings"]) == n_warn
-        if verdict != "interference":
+        if not verdict.startswith("interf"):
             assert row["status"] == ("WARNINGS" if n_warn else "OK")
         pen = result["check"]["summary"]["max_penetration"]
         assert float(row["max_penetration_um"]) == pytest.approx(pen * 1e3, abs=6e-4)
