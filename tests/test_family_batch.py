@@ -197,3 +197,13 @@ def test_outcomes_are_classified(tmp_path):
     assert (rec["status"], rec["message"]) == ("SOLVE_FAILED", "no contact")
     rec, _ = classify({"rc": -9, "log": ""}, d, 10)
     assert rec["status"] == "CRASH" and "signal 9" in rec["message"]
+
+
+def test_stages_are_read_from_the_member_progress_lines():
+    from gearcad.family.executors import stage_of
+
+    assert stage_of("[1/3] conjugate analysis (exact) ...") == "[1/3] conjugate analysis (exact)"
+    assert stage_of("  check: 2D sweep, 160 teeth x 31 WG angles x 2 flanks ...") == \
+        "check: 2D sweep, 160 teeth x 31 WG angles x 2 flanks"
+    assert stage_of("  wrote out/a/analysis.json, out/a/conjugate.png") is None
+    assert stage_of("done in 4.0 s: out/a") is None

@@ -180,13 +180,19 @@ def run_member_remote(job: dict) -> dict:
     """The task a Dask worker runs: one member into a scratch folder; its files come back
     (bytes by path relative to the member folder), paths in its text files rewritten to the
     client's output root."""
-    def publish(stage):
-        try:
-            from distributed import get_worker
+    try:  # the worker, taken in the task's thread: the output reader runs in another
+        from distributed import get_worker
 
-            get_worker().log_event(STAGE_TOPIC, {"member": job["name"], "stage": stage})
-        except Exception:  # noqa: BLE001 - progress is a nicety
-            pass
+        worker = get_worker()
+    except Exception:  # noqa: BLE001 - outside a worker: no progress events
+        worker = None
+
+    def publish(stage):
+        if worker is not None:
+            try:
+                worker.log_event(STAGE_TOPIC, {"member": job["name"], "stage": stage})
+            except Exception:  # noqa: BLE001 - progress is a nicety
+                pass
 
     def on_line(line):
         st = stage_of(line)
