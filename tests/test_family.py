@@ -73,8 +73,6 @@ def test_family_batch_in_parallel(tmp_path, reference_path):
 
 
 @pytest.mark.parametrize("flags, msg", [
-    (["--jobs", "0"], "--jobs 0: must be >= 1"),
-    (["--timeout", "0"], "--timeout 0: must be > 0 s"),
     (["--scheduler", "somewhere"], "--scheduler 'somewhere': use tcp://HOST:PORT or local:N"),
     (["--scheduler", "local:0"], "--scheduler local:0: local:N needs N >= 1 workers"),
 ])

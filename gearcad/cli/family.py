@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 
+from gearcad.cli import count, positive
 from gearcad.family.runner import run_family
 
 HELP = """\
@@ -15,7 +16,8 @@ completes on the next run. Writes OUT/<family>/: <member>.toml, <member>/, <memb
 manifest.csv, manifest.json, summary.csv, family.png. Member status: OK, WARNINGS,
 INTERFERENCE, INVALID_INPUT, SOLVE_FAILED, NOT_SOLID, TIMEOUT, CRASH. Exit status: 0 every
 member ran and meshes (warnings allowed), 3 some member interferes, 1 some member failed,
-2 bad family file or flag, 130 interrupted."""
+2 bad family file or flag, 130 interrupted, 143 terminated (the finished members are kept:
+run the same command again to complete the family)."""
 
 
 class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
@@ -28,7 +30,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("family", help="TOML family template ([family] + [sweep] / [[member]])")
     p.add_argument("--out", default="out", metavar="DIR",
                    help="output root; writes DIR/<family>/")
-    p.add_argument("--jobs", type=int, default=max(1, (os.cpu_count() or 2)), metavar="N",
+    p.add_argument("--jobs", type=count(1, 1024), default=max(1, (os.cpu_count() or 2)),
+                   metavar="N",
                    help="members run at once on this machine")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run the members on a Dask cluster instead: tcp://HOST:PORT of a "
@@ -36,16 +39,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "this machine (needs gearcad[family]); the output tree is the same")
     p.add_argument("--force", action="store_true",
                    help="run every member again, even those whose outputs are up to date")
-    p.add_argument("--timeout", type=float, default=900.0, metavar="S",
+    p.add_argument("--timeout", type=positive, default=900.0, metavar="S",
                    help="seconds per member before it is stopped and tagged TIMEOUT "
                         "")
     p.add_argument("--principle", choices=("exact", "approximate"), default="exact",
                    help="principle of the CS design of every member")
-    p.add_argument("--samples", type=int, default=1001, metavar="N",
+    p.add_argument("--samples", type=count(11, 200000), default=1001, metavar="N",
                    help="profile samples of each analysis")
     p.add_argument("--formats", default="step,stl,dxf",
                    help="solid export formats, comma-separated subset of step,stl,dxf")
-    p.add_argument("--angles", type=int, default=181, metavar="N",
+    p.add_argument("--angles", type=count(3, 100000), default=181, metavar="N",
                    help="WG angles per lobe in the 2D sweep")
     p.add_argument("--no-3d", action="store_true", help="skip the 3D trimesh/FCL check")
     p.add_argument("--skip-build", action="store_true", help="no solids")

@@ -36,15 +36,22 @@ _LIVE: set = set()            # member processes running now (stopped when the b
 _LIVE_LOCK = threading.Lock()
 
 
-def stop_all() -> None:
-    """Kill every member process still running (an interrupted batch)."""
+def stop_all(grace: float = 30.0) -> None:
+    """Stop every member process still running (an interrupted batch): SIGTERM, so that each
+    puts its folder back as it was, then a kill for any still running after ``grace`` s."""
     with _LIVE_LOCK:
         procs = list(_LIVE)
     for proc in procs:
         try:
-            proc.kill()
+            proc.terminate()
         except OSError:
             pass
+    t0 = time.monotonic()
+    for proc in procs:
+        try:
+            proc.wait(timeout=max(0.1, grace - (time.monotonic() - t0)))
+        except subprocess.TimeoutExpired:
+            proc.kill()
 
 
 def code_digest() -> str:
@@ -107,9 +114,13 @@ def run_command(cmd: list[str], timeout: float, on_line: Callable[[str], None] |
         timed_out = True
         proc.kill()
         proc.wait()
-    except BaseException:
-        proc.kill()
-        proc.wait()
+    except BaseException:   # interrupted: the batch stops its members (stop_all)
+        if proc.poll() is None:
+            try:
+                proc.wait(timeout=30)
+            except BaseException:
+                proc.kill()
+                proc.wait()
         raise
     finally:
         with _LIVE_LOCK:
@@ -228,19 +239,23 @@ def run_member_remote(job: dict) -> dict:
         shutil.rmtree(scratch, ignore_errors=True)
 
 
-def write_member_files(files: dict[str, bytes], member_dir: Path) -> None:
-    """Files sent back by a worker, written atomically; ``result.json`` (the sign of a finished
-    member) last."""
-    order = sorted(files, key=lambda r: (r == "result.json", r))
-    root = member_dir.resolve()
-    for rel in order:
-        target = (member_dir / rel).resolve()
-        if root not in target.parents:
-            raise ValueError(f"a worker sent a file outside the member folder: {rel}")
-        target.parent.mkdir(parents=True, exist_ok=True)
-        tmp = target.with_name(target.name + ".part")
-        tmp.write_bytes(files[rel])
-        os.replace(tmp, target)
+def write_member_files(files: dict[str, bytes], out_root: Path, name: str) -> None:
+    """Files sent back by a worker, as the member folder ``out_root/name``: written whole or
+    not at all, like the folder of a local run."""
+    if not files:
+        return
+    from gearcad.core import outputs
+
+    with outputs.design_output(out_root, name, keep_existing=False) as member_dir:
+        root = Path(member_dir).resolve()
+        for rel in sorted(files):
+            target = (root / rel).resolve()
+            if root not in target.parents:
+                raise ValueError(f"a worker sent a file outside the member folder: {rel}")
+            target.parent.mkdir(parents=True, exist_ok=True)
+            tmp = target.with_name(f".{target.name}.part")
+            tmp.write_bytes(files[rel])
+            os.replace(tmp, target)
 
 
 class DaskCluster:
@@ -310,8 +325,7 @@ class DaskCluster:
                            "timed_out": False, "seconds": 0.0, "status_file": None,
                            "files": {}}
                 fut.release()            # the member's files leave the worker's memory
-                member_dir = out_root / job["name"]
-                write_member_files(out.pop("files", {}), member_dir)
+                write_member_files(out.pop("files", {}), out_root, job["name"])
                 yield job, out
         finally:
             client.close()

@@ -32,7 +32,7 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from gearcad.core.design import Design, design_from_dict, read_toml
+from gearcad.core.design import Design, check_name, design_from_dict, read_toml
 from gearcad.core.errors import DesignError
 from gearcad.family.sweep import (HELPER_KEYS, NOMINAL_NOTE, apply_size_helper, clean_template,
                                   expand_sweep)
@@ -107,8 +107,7 @@ def _check_name(name, i: int, seen: set) -> None:
         raise DesignError(f"member {i + 1}: missing name")
     if name in seen:
         raise DesignError(f"member {name!r}: the name is used twice")
-    if "/" in name or "\\" in name or name.startswith(".") or name.strip() != name:
-        raise DesignError(f"member {name!r}: a name may not contain '/' or start with '.'")
+    check_name(name, f"member {i + 1} name")
     seen.add(name)
 
 
@@ -131,8 +130,7 @@ def load_family(path: str | Path) -> Family:
     for key in ("name", "base"):
         if not isinstance(fam.get(key), str) or not fam[key]:
             raise DesignError(f"family.{key}: missing or not a string")
-    if "/" in fam["name"] or fam["name"].startswith("."):
-        raise DesignError(f"family.name = {fam['name']!r}: may not contain '/' or start with '.'")
+    check_name(fam["name"], "family.name")
     base_path = (p.parent / fam["base"]).resolve()
     if not base_path.is_file():
         raise DesignError(f"family.base = {fam['base']!r}: no such file")

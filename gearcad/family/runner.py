@@ -172,12 +172,20 @@ def check_args(args) -> None:
 def run_family(args) -> int:
     """Run every member of the family file ``args.family``; ``args`` carries the CLI options.
     Exit status: 0 every member ran (OK or WARNINGS), 3 some member interferes, 1 some member
-    failed, 130 interrupted (the next run completes the family)."""
+    failed; an interrupt (Ctrl-C, SIGTERM) propagates after the running members were stopped
+    (the next run completes the family)."""
     check_args(args)
     fam = load_family(args.family)
     executor = _executor(args)
-    out_root = Path(args.out) / fam.name
-    out_root.mkdir(parents=True, exist_ok=True)
+    with atomic.output_root(args.out) as root:
+        out_root = atomic.design_path(root, fam.name)
+        out_root.mkdir(exist_ok=True)
+        with atomic.design_lock(out_root):       # one batch at a time in a family folder
+            atomic.recover(out_root)             # undo what killed member runs left
+            return _run_members(args, fam, executor, out_root)
+
+
+def _run_members(args, fam: Family, executor, out_root: Path) -> int:
     options = run_options(args)
     code = code_digest()
     members = {m.name: m for m in fam.members}
@@ -232,10 +240,10 @@ def run_family(args) -> int:
                 done += 1
                 progress.finished(member_row(members[name], rec, result, fam.swept_keys),
                                   rec["status"] not in COMPLETED)
-    except KeyboardInterrupt:
-        print(f"interrupted: {done} of {len(jobs)} members finished in this run; run the same "
+    except KeyboardInterrupt:    # Ctrl-C or SIGTERM: the members were stopped and put back
+        print(f"stopped: {done} of {len(jobs)} members finished in this run; run the same "
               "command again to complete the family (finished members are kept)", flush=True)
-        return 130
+        raise
     ordered = [records[m.name] for m in fam.members]
     rows = [member_row(m, records[m.name], results[m.name], fam.swept_keys)
             for m in fam.members]
