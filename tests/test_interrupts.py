@@ -248,4 +248,6 @@ def test_sigterm_in_the_middle_of_a_family_leaves_the_root_as_it_was(small, tmp_
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 143, err
     time.sleep(0.5)                                       # no member goes on writing
-    assert tree(root) == before
+    # finished members are kept for the next run (none had finished here); the member in
+    # progress is put back: nothing but the member templates is new
+    assert {k: v for k, v in tree(root).items() if not k.endswith(".toml")} == before
