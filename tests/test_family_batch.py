@@ -158,15 +158,22 @@ def test_killed_batch_resumes_on_a_dask_cluster_as_if_never_interrupted(tmp_path
 
 
 def test_a_hanging_process_is_stopped_by_its_timeout(tmp_path):
+    """A member that hangs, with a process of its own that hangs too: both are stopped."""
     pid_file = tmp_path / "pid"
-    code = (f"import os, time; open({str(pid_file)!r}, 'w').write(str(os.getpid())); "
+    code = ("import os, subprocess, sys, time; "
+            "c = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(600)']); "
+            f"open({str(pid_file)!r}, 'w').write(f'{{os.getpid()}} {{c.pid}}'); "
             "print('working ...', flush=True); time.sleep(600)")
     stages = []
-    out = run_command([sys.executable, "-c", code], timeout=1.0, on_line=stages.append)
+    out = run_command([sys.executable, "-c", code], timeout=2.0, on_line=stages.append)
     assert out["timed_out"] and out["rc"] == -signal.SIGKILL
     assert stages == ["working ..."] and "working" in out["log"]
+    member, child = map(int, pid_file.read_text().split())
     with pytest.raises(ProcessLookupError):
-        os.kill(int(pid_file.read_text()), 0)
+        os.kill(member, 0)
+    time.sleep(0.2)                  # the orphan is reaped by init once killed
+    state = Path(f"/proc/{child}/stat")
+    assert not state.exists() or state.read_text().rsplit(")", 1)[1].split()[0] == "Z"
 
 
 def test_a_member_past_its_timeout_is_tagged(tmp_path, reference_path):

@@ -20,6 +20,7 @@ from __future__ import annotations
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -51,7 +52,7 @@ def stop_all(grace: float = 30.0) -> None:
         try:
             proc.wait(timeout=max(0.1, grace - (time.monotonic() - t0)))
         except subprocess.TimeoutExpired:
-            proc.kill()
+            kill_tree(proc)
 
 
 def code_digest() -> str:
@@ -85,6 +86,40 @@ def member_command(toml_path: Path, out_root: Path, options: dict) -> list[str]:
     return cmd
 
 
+def _descendants(pid: int) -> list[int]:
+    """The processes below ``pid`` (Linux /proc; elsewhere none are found)."""
+    children: dict[int, list[int]] = {}
+    try:
+        entries = os.listdir("/proc")
+    except OSError:
+        return []
+    for e in entries:
+        if e.isdigit():
+            try:
+                with open(f"/proc/{e}/stat", "rb") as fh:
+                    ppid = int(fh.read().rsplit(b")", 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue
+            children.setdefault(ppid, []).append(int(e))
+    out, todo = [], [pid]
+    while todo:
+        for c in children.get(todo.pop(), []):
+            out.append(c)
+            todo.append(c)
+    return out
+
+
+def kill_tree(proc: subprocess.Popen) -> None:
+    """Kill a member and every process it started (a forked build worker, say)."""
+    below = _descendants(proc.pid)
+    for pid in [proc.pid, *below]:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
+    proc.wait()
+
+
 def run_command(cmd: list[str], timeout: float, on_line: Callable[[str], None] | None = None,
                 env: dict | None = None) -> dict:
     """Run ``cmd`` with its output read line by line; stop it (kill) after ``timeout`` s.
@@ -112,15 +147,13 @@ def run_command(cmd: list[str], timeout: float, on_line: Callable[[str], None] |
         proc.wait(timeout=timeout)
     except subprocess.TimeoutExpired:
         timed_out = True
-        proc.kill()
-        proc.wait()
+        kill_tree(proc)
     except BaseException:   # interrupted: the batch stops its members (stop_all)
         if proc.poll() is None:
             try:
                 proc.wait(timeout=30)
             except BaseException:
-                proc.kill()
-                proc.wait()
+                kill_tree(proc)
         raise
     finally:
         with _LIVE_LOCK:
