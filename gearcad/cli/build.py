@@ -30,6 +30,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="CS flanks as splines through the exact conjugate points")
     p.add_argument("--samples", type=count(11, 200000), default=1001,
                    help="flank samples of the analysis (11 to 200000)")
+    p.add_argument("--assembled", action="store_true",
+                   help="also write the assembly as it runs at WG angle 0 (FS rim deformed, "
+                        "teeth in mesh): assembly_meshing.step and assembly_meshing.glb")
 
 
 def run(args) -> int:
@@ -45,5 +48,18 @@ def run(args) -> int:
     print(f"analysis ({args.principle}): {time.perf_counter() - t:.2f} s; CS arc gap "
           f"{analysis.cs.gap * 1e3:.3f} um ({analysis.cs.gap_kind})")
     with outputs.design_output(args.out, design.name) as out_dir:
-        build_all(design, analysis, out_dir, formats, args.stl_tolerance)
+        if not args.assembled:
+            build_all(design, analysis, out_dir, formats, args.stl_tolerance)
+            return 0
+        from gearcad.solids.assembled import meshing_assembly, write_meshing
+        from gearcad.solids.build import make_parts
+
+        built = make_parts(design, analysis)
+        build_all(design, analysis, out_dir, formats, args.stl_tolerance, built=built)
+        t = time.perf_counter()
+        asm = meshing_assembly(analysis, built[0], built[1])
+        files = write_meshing(asm, out_dir)
+        print(f"meshing assembly (WG angle 0; {asm.TRANSITION}): "
+              + ", ".join(str(p) for p in files.values())
+              + f", {time.perf_counter() - t:.2f} s")
     return 0

@@ -11,7 +11,10 @@ larger ``x2``), from the root circle down to the tip circle:
 - convex arc: least-squares circle through the contact points of region 2;
 - root circle: clears the largest radius reached by the FS tip corner by ``root_clearance``;
 - tip circle: at the lowest contact point of the convex flank (below it the swept boundary is
-  traced by the FS tip corner and CS material would be cut), or at ``tip_radius`` if given.
+  traced by the FS tip corner and CS material would be cut), raised where needed so that it
+  clears the FS root path (the rim and the flank-rim joint) by at least ``0.02 m``
+  (:data:`gearcad.core.analysis.TIP_MARGIN`); or at ``tip_radius`` if given, which must clear
+  that path.
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ class CSFlank:
     root_radius: float
     tip_radius: float
     fs_tip_path_radius: float     # largest radius reached by the FS tip corner
-    fs_root_path_radius: float    # largest radius reached by the FS root line point D
+    fs_root_path_radius: float    # largest radius reached by the FS root (rim and joint E)
     p_root: tuple[float, float]   # concave arc meets the root circle
     p_concave_end: tuple[float, float]
     p_convex_start: tuple[float, float]
@@ -53,6 +56,7 @@ class CSFlank:
     gap_kind: str                 # "crossing" | "common tangent" | "single arc"
     exact_points: np.ndarray      # contact points ordered from the root circle to the tip circle
     z2: int
+    notes: tuple = ()             # what the construction had to decide (shown as warnings)
 
     @cached_property
     def flank_deviation(self) -> float:
@@ -62,7 +66,7 @@ class CSFlank:
 
     @property
     def warnings(self) -> list[str]:
-        out = []
+        out = list(self.notes)
         dev = self.flank_deviation
         if dev > FLANK_DEVIATION_WARN:
             out.append(f"the fitted CS flank is {dev * 1e3:.2f} um from the exact conjugate "
@@ -84,8 +88,9 @@ class CSFlank:
         if self.convex is not None:
             if self.gap > 0:
                 out.append(Line(self.p_concave_end, self.p_convex_start))
-            out.append(Arc(self.convex.center, self.convex.radius, self.p_convex_start,
-                           self.p_tip))
+            if self.p_convex_start != self.p_tip:
+                out.append(Arc(self.convex.center, self.convex.radius, self.p_convex_start,
+                               self.p_tip))
         return out
 
     def space_chain(self) -> list:
@@ -141,6 +146,25 @@ def _arc_meets_radius(fit: CircleFit, radius: float, near, what: str):
     return p
 
 
+def _joinable(c1: CircleFit, c2: CircleFit) -> bool:
+    """Whether two fitted circles cross or have a common internal tangent (the two ways the
+    flank turns from the concave to the convex arc); neither when one holds the other."""
+    d = float(np.hypot(*(np.asarray(c2.center) - np.asarray(c1.center))))
+    return d >= abs(c1.radius - c2.radius)
+
+
+def _line_meets_radius(a, b, radius):
+    """The point of the line a -> b (extended) at ``radius`` from the origin, nearest b."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    d = b - a
+    # |a + u d| = radius
+    A, B, C = float(d @ d), 2 * float(a @ d), float(a @ a) - radius * radius
+    disc = math.sqrt(max(B * B - 4 * A * C, 0.0))
+    us = [(-B - disc) / (2 * A), (-B + disc) / (2 * A)]
+    u = min(us, key=lambda v: abs(v - 1.0))
+    return a + u * d
+
+
 def _internal_tangent(c1: CircleFit, c2: CircleFit, near):
     """Bridge two disjoint circles by a common internal tangent: the flank turns from concave to
     convex through a short straight piece, G1 at both ends, as the conjugate of the FS tangent
@@ -169,6 +193,12 @@ def build_cs_flank(concave_pts, convex_pts, exact_pts, root_radius, tip_radius,
                    max_gap: float = MAX_ARC_GAP) -> CSFlank:
     concave = fit_circle(concave_pts, "CS concave flank")
     convex = fit_circle(convex_pts, "CS convex flank") if len(convex_pts) >= 3 else None
+    notes = []
+    if convex is not None and not _joinable(concave, convex):
+        notes.append(f"the CS convex arc fit (radius {convex.radius:.3f} mm, "
+                     f"{convex.n_points} points) neither crosses the concave arc nor can be "
+                     f"bridged to it: the concave arc runs on to the tip circle")
+        convex = None
     if tip_radius <= fs_root_path_radius:
         raise DesignError(f"circular_spline.tip_radius = {tip_radius:.5f}: must clear the FS root "
                           f"path (radius {fs_root_path_radius:.5f} mm)")
@@ -196,11 +226,26 @@ def build_cs_flank(concave_pts, convex_pts, exact_pts, root_radius, tip_radius,
                                  f" {gap * 1e3:.3f} um, limit circular_spline.max_arc_gap = "
                                  f"{max_gap * 1e3:.3f} um")
         bottom = convex_pts[np.argmin(np.hypot(*convex_pts.T))]
-        p_tip = _arc_meets_radius(convex, tip_radius, bottom, "CS convex flank at the tip circle")
+        if float(np.hypot(*p_start)) <= tip_radius:
+            # the convex arc would start below the tip circle (the flank would fold back up):
+            # the bridge (or the concave arc) runs on to the tip circle and the convex arc
+            # has no part on the flank
+            if kind == "crossing":
+                p_tip = _arc_meets_radius(concave, tip_radius, bottom,
+                                          "CS concave flank at the tip circle")
+                p_end = p_tip
+            else:
+                p_tip = _line_meets_radius(p_end, p_start, tip_radius)
+                kind = "common tangent to the tip circle"
+            p_start = p_tip
+        else:
+            p_tip = _arc_meets_radius(convex, tip_radius, bottom,
+                                      "CS convex flank at the tip circle")
     tp = lambda v: (float(v[0]), float(v[1]))  # noqa: E731
     order = np.argsort(-np.hypot(exact_pts[:, 0], exact_pts[:, 1]))
     return CSFlank(concave=concave, convex=convex, root_radius=float(root_radius),
                    tip_radius=float(tip_radius), fs_tip_path_radius=float(fs_tip_path_radius),
                    fs_root_path_radius=float(fs_root_path_radius), p_root=tp(p_root),
                    p_concave_end=tp(p_end), p_convex_start=tp(p_start), p_tip=tp(p_tip),
-                   gap=gap, gap_kind=kind, exact_points=exact_pts[order], z2=z2)
+                   gap=gap, gap_kind=kind, exact_points=exact_pts[order], z2=z2,
+                   notes=tuple(notes))
