@@ -6,6 +6,7 @@ import dataclasses
 import math
 
 import numpy as np
+from brute_force import sample
 import pytest
 from scipy.spatial import cKDTree
 
@@ -19,20 +20,6 @@ from gearcad.core.kinematics import make_kinematics
 # nearest distance, the CS flank as a polar graph for the side and for the circumferential
 # backlash (the polar-angle gap along each FS point's circle). Shares no code with
 # gearcad.clearance beyond the geometry objects it samples.
-
-
-def sample(prim, h):
-    """Points along an Arc or Line every ``h`` mm (both ends included)."""
-    if prim.kind == "line":
-        n = max(2, int(math.ceil(prim.length / h)) + 1)
-        t = np.linspace(0, 1, n)[:, None]
-        return (1 - t) * np.asarray(prim.start) + t * np.asarray(prim.end)
-    c = np.asarray(prim.center)
-    a0 = math.atan2(prim.start[1] - c[1], prim.start[0] - c[0])
-    da = prim.sweep
-    n = max(2, int(math.ceil(abs(da) * prim.radius / h)) + 1)
-    a = a0 + np.linspace(0, da, n)
-    return c + prim.radius * np.column_stack([np.cos(a), np.sin(a)])
 
 
 def fs_side_s1(profile, h, left=False):

@@ -113,6 +113,21 @@ def positive(text: str) -> float:
 positive.__name__ = "number"
 
 
+def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
+    """The main-job options that ``run`` and ``family`` share."""
+    p.add_argument("--principle", choices=("exact", "approximate"), default="exact",
+                   help="principle of the CS design (the checks always move the FS exactly)")
+    p.add_argument("--samples", type=count(11, 200000), default=1001, metavar="N",
+                   help="profile samples along the arc length s")
+    p.add_argument("--formats", default="step,stl,dxf",
+                   help="solid export formats, comma-separated subset of step,stl,dxf")
+    p.add_argument("--angles", type=count(3, 100000), default=181, metavar="N",
+                   help="WG angles per lobe in the 2D sweep")
+    p.add_argument("--no-3d", action="store_true", help="skip the 3D trimesh/FCL check")
+    p.add_argument("--skip-build", action="store_true", help="no solids")
+    p.add_argument("--skip-check", action="store_true", help="no meshing checks")
+
+
 def _on_sigterm(signum, frame):
     raise Terminated()
 

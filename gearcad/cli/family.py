@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from gearcad.cli import count, positive
+from gearcad.cli import add_pipeline_arguments, count, positive
 from gearcad.family.runner import run_family
 
 HELP = """\
@@ -40,20 +40,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--force", action="store_true",
                    help="run every member again, even those whose outputs are up to date")
     p.add_argument("--timeout", type=positive, default=900.0, metavar="S",
-                   help="seconds per member before it is stopped and tagged TIMEOUT "
-                        "")
-    p.add_argument("--principle", choices=("exact", "approximate"), default="exact",
-                   help="principle of the CS design of every member")
-    p.add_argument("--samples", type=count(11, 200000), default=1001, metavar="N",
-                   help="profile samples of each analysis")
-    p.add_argument("--formats", default="step,stl,dxf",
-                   help="solid export formats, comma-separated subset of step,stl,dxf")
-    p.add_argument("--angles", type=count(3, 100000), default=181, metavar="N",
-                   help="WG angles per lobe in the 2D sweep")
-    p.add_argument("--no-3d", action="store_true", help="skip the 3D trimesh/FCL check")
-    p.add_argument("--skip-build", action="store_true", help="no solids")
-    p.add_argument("--skip-check", action="store_true", help="no meshing checks")
-
+                   help="seconds per member before it is stopped and tagged TIMEOUT")
+    add_pipeline_arguments(p)
 
 def run(args) -> int:
     return run_family(args)

@@ -17,7 +17,7 @@ import time
 
 from gearcad.api import STEPS, exit_status
 from gearcad.api import run as run_job
-from gearcad.cli import count
+from gearcad.cli import add_pipeline_arguments
 from gearcad.cli.check import EXIT_NOTE
 from gearcad.core import outputs
 from gearcad.core.design import load_design
@@ -33,20 +33,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the coning sections set the verdict and exit status too (template "
                         "[check] coning_in_verdict)")
     p.epilog = EXIT_NOTE
-
-
-def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--principle", choices=("exact", "approximate"), default="exact",
-                   help="principle of the CS design (the checks always move the FS exactly)")
-    p.add_argument("--samples", type=count(11, 200000), default=1001, metavar="N",
-                   help="profile samples along the arc length s")
-    p.add_argument("--formats", default="step,stl,dxf",
-                   help="solid export formats, comma-separated subset of step,stl,dxf")
-    p.add_argument("--angles", type=count(3, 100000), default=181, metavar="N",
-                   help="WG angles per lobe in the 2D sweep")
-    p.add_argument("--no-3d", action="store_true", help="skip the 3D trimesh/FCL check")
-    p.add_argument("--skip-build", action="store_true", help="no solids")
-    p.add_argument("--skip-check", action="store_true", help="no meshing checks")
 
 
 def steps_from_args(args) -> tuple[str, ...]:
