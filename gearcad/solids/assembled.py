@@ -153,15 +153,9 @@ def _lateral_faces(shape):
 
 
 def _compound(faces):
-    from OCP.BRep import BRep_Builder
-    from OCP.TopoDS import TopoDS_Compound
+    from gearcad.solids.kernel import compound
 
-    b = BRep_Builder()
-    c = TopoDS_Compound()
-    b.MakeCompound(c)
-    for f in faces:
-        b.Add(c, f)
-    return c
+    return compound(faces)
 
 
 def kernel_distances(rim, cs, design, teeth) -> dict[int, float]:

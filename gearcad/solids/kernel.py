@@ -28,9 +28,12 @@ from OCP.TopoDS import TopoDS, TopoDS_Compound, TopoDS_Shape
 from OCP.BRep import BRep_Builder
 try:  # OCP 8 names its collection classes after the element type
     from OCP.collections import HArray1_gp_Pnt
+    from OCP.collections import (
+        IndexedDataMap_TopoDS_Shape_List_TopoDS_Shape_TopTools_ShapeMapHasher as ShapeOwners)
     from OCP.collections import List_TopoDS_Shape as TopTools_ListOfShape
 except ModuleNotFoundError:  # OCP 7.9 (the CadQuery 2.8 environment)
     from OCP.TColgp import TColgp_HArray1OfPnt as HArray1_gp_Pnt
+    from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape as ShapeOwners
     from OCP.TopTools import TopTools_ListOfShape
 
 from gearcad.core.errors import BuildError
@@ -178,15 +181,20 @@ def revolve(face):
     return mk.Shape()
 
 
-def cylinders(centers, radius: float, z0: float, height: float):
-    """A compound of axial cylinders (tools for one boolean cut)."""
+def compound(shapes) -> TopoDS_Compound:
+    """One TopoDS compound of ``shapes`` (faces, solids, ...)."""
     comp = TopoDS_Compound()
     bld = BRep_Builder()
     bld.MakeCompound(comp)
-    for c in centers:
-        cyl = BRepPrimAPI_MakeCylinder(gp_Ax2(_pnt(c, z0), _Z), radius, height).Shape()
-        bld.Add(comp, cyl)
+    for s in shapes:
+        bld.Add(comp, s)
     return comp
+
+
+def cylinders(centers, radius: float, z0: float, height: float):
+    """A compound of axial cylinders (tools for one boolean cut)."""
+    return compound(BRepPrimAPI_MakeCylinder(gp_Ax2(_pnt(c, z0), _Z), radius, height).Shape()
+                    for c in centers)
 
 
 def cut(shape, tool):
@@ -354,8 +362,6 @@ def sector_prism(faces, height: float):
     from OCP.TopAbs import TopAbs_FACE, TopAbs_SOLID
     from OCP.TopExp import TopExp_Explorer
     from OCP.TopoDS import TopoDS_Shell, TopoDS_Solid
-    from OCP.collections import (
-        IndexedDataMap_TopoDS_Shape_List_TopoDS_Shape_TopTools_ShapeMapHasher as ShapeOwners)
     from OCP.TopExp import TopExp
 
     comp = TopoDS_Compound()
