@@ -20,6 +20,7 @@ from gearcad.core.meshing_equation import THEORIES, scan_matrix
 from gearcad.core.profile import ToothProfile
 
 DEFAULT_SCAN = 1024        # grid cells over one lobe
+GOLDEN_ITERATIONS = 20     # golden-section steps per refined cell of the contact test
 COVER_TOL = 1e-6           # mm: a root covered deeper than this by another tooth position is no
 #                            contact. Shallower covers sit at the ends of contact regions, below
 #                            the scale of meshing clearances (~1 um); each root's cover depth (the
@@ -225,7 +226,8 @@ def cell_signed_distance(profile, x, y, rim_right, rim_left) -> np.ndarray:
 
 
 def max_depth(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
-              cells: int = 720, chunk: int = 256) -> tuple[np.ndarray, np.ndarray]:
+              cells: int = 720, chunk: int = 256, iters: int = GOLDEN_ITERATIONS
+              ) -> tuple[np.ndarray, np.ndarray]:
     """Deepest penetration of S2 ``points`` into the FS tooth over every pose of one lobe.
 
     The depth is the Euclidean signed distance to the outline of the tooth's cell, rim
@@ -235,7 +237,9 @@ def max_depth(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
     frame (``|psi_t| |p - o2| + |o2_t|``) and ``dt`` the cell. Every cell whose bound exceeds
     the best scanned value is refined by a golden-section search. Returns ``(depth,
     t_at_max)``: the largest depth, mm (the true Euclidean maximum, to the tolerance of the
-    search, for covers of any depth), and the motion parameter where it occurs.
+    search, for covers of any depth), and the motion parameter where it occurs. ``iters``
+    golden-section steps shrink a cell of the default scan to 3e-7 rad, where the depth
+    changes by less than 0.3 nm.
     """
     from gearcad.core.rim import RimArcs, rim_arcs
 
@@ -264,7 +268,7 @@ def max_depth(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
             avg = lambda r: RimArcs(*(0.5 * (getattr(r, f)[i_cell] + getattr(r, f)[i_cell + 1])  # noqa: E731
                                       for f in ("radius", "center_y", "joint", "end", "t_joint")))
             t_opt, d_opt = _golden_max(kin, profile, pts[i_pt], grid[i_cell], grid[i_cell + 1],
-                                       pose.phi[i_cell], avg(rim_r), avg(rim_l))
+                                       pose.phi[i_cell], avg(rim_r), avg(rim_l), iters)
             order = np.lexsort((d_opt, i_pt))
             last = np.r_[np.flatnonzero(np.diff(i_pt[order])), i_pt.size - 1]
             sel = order[last]
