@@ -507,11 +507,27 @@ def lobe_min_clearance(profile, cs, design, n: int = 361) -> float:
     return float(min(right.min(), left.min()))
 
 
-def sweep(engine: ClearanceEngine, angles: int = 181, teeth=None) -> Sweep:
+def tooth_period(design) -> int:
+    """Teeth ``i`` and ``i + p`` stand at the same place of the lobe pattern at every WG turn
+    (``2 pi p / z1`` is a whole number of lobe periods): ``p = z1 / gcd(z1, lobes)``."""
+    return design.z1 // math.gcd(design.z1, design.lobes)
+
+
+def sweep(engine: ClearanceEngine, angles: int = 181, teeth=None,
+          by_period: bool = True) -> Sweep:
+    """Clearance of ``teeth`` (default all) at ``angles`` WG turns over one lobe period. With
+    ``by_period`` the clearances are computed once per class of teeth that stand at the same
+    place of the lobe pattern (:func:`tooth_period`) and shared within it; ``False`` computes
+    every tooth (the same numbers, to rounding of the reduced positions)."""
     d = engine.design
     teeth = np.arange(d.z1) if teeth is None else np.asarray(teeth)
     theta = wg_angles(d, angles)
     phi = engine.reduce(tooth_phi(d, teeth, theta))
-    right, left = engine.clearance(phi)
+    if by_period:
+        cls, inv = np.unique(np.asarray(teeth) % tooth_period(d), return_inverse=True)
+        right, left = engine.clearance(engine.reduce(tooth_phi(d, cls, theta)))
+        right, left = right[inv.ravel()], left[inv.ravel()]
+    else:
+        right, left = engine.clearance(phi)
     return Sweep(theta=theta, teeth=teeth, phi=phi, right=right, left=left)
 

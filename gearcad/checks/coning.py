@@ -40,13 +40,18 @@ def coning_factors(design, cup_length: float | None = None,
 
 
 def coning_check(design, profile, cs, factors, angles: int = 181,
-                 backlash_teeth: int = 10) -> list[dict]:
-    """One 2D sweep per section; returns per section its summary and backlash table."""
+                 backlash_teeth: int = 10, nominal=None) -> list[dict]:
+    """One 2D sweep per section; returns per section its summary and backlash table.
+    ``nominal``: ``(engine, sweep)`` of the nominal ``w0`` at the same ``angles`` (the main
+    check's), which a section of factor 1 uses instead of computing the same sweep again."""
     out = []
     for name, f in zip(SECTIONS, factors):
         var = replace(design, w0=design.w0 * f)
-        eng = ClearanceEngine(profile, cs, make_kinematics(var, "exact"))
-        sw = sweep(eng, angles)
+        if nominal is not None and f == 1.0 and nominal[1].theta.size == angles:
+            eng, sw = nominal
+        else:
+            eng = ClearanceEngine(profile, cs, make_kinematics(var, "exact"))
+            sw = sweep(eng, angles)
         both = sw.both
         bl = eng.backlash(2 * math.pi * np.arange(backlash_teeth) / design.z1)
         k = np.unravel_index(int(np.argmin(both)), both.shape)
