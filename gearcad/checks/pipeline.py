@@ -133,8 +133,9 @@ def stage_coning(ctx: CheckContext) -> list:
         return []
     factors = s.coning_factors or coning_factors(ctx.design, s.cup_length)
     ctx.say("  check: coning sections " + ", ".join(f"{f:.4f}" for f in factors) + " x w0 ...")
+    main = ctx.results.get("sweep_2d")
     return coning_check(ctx.design, ctx.analysis.profile, ctx.analysis.cs, factors, s.angles,
-                        s.backlash_teeth)
+                        s.backlash_teeth, nominal=(ctx.engine, main.sweep) if main else None)
 
 
 def stage_interference_3d(ctx: CheckContext) -> dict | None:
