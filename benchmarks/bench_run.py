@@ -153,6 +153,12 @@ def stage_table(design, analysis, repeat: int, reference_3d: bool) -> list[tuple
     rows = []
     t, _ = median_time(lambda: analyze(design), repeat)
     rows.append(("conjugate analysis (warm process)", t, None))
+    from gearcad.core.conjugate import max_depth
+    a0 = analyze(design)
+    t_new, _ = median_time(lambda: max_depth(a0.kinematics, a0.profile, a0.roots.xy), repeat)
+    t_old, _ = median_time(lambda: max_depth(a0.kinematics, a0.profile, a0.roots.xy, iters=30),
+                           repeat)
+    rows.append(("  of it: contact test (20 / 30 golden steps per cell)", t_new, t_old))
     dims = part_dims(design, analysis)
     for name, new, old in (
             ("solid: flexspline", lambda: Flexspline(analysis, dims.flexspline),
@@ -191,6 +197,18 @@ def stage_table(design, analysis, repeat: int, reference_3d: bool) -> list[tuple
         t, ctx.results[name] = median_time(lambda: stage(ctx), 1)
         rows.append((f"check: {name}", t, None))
     eng = ClearanceEngine(analysis.profile, analysis.cs, make_kinematics(design, "exact"))
+    from gearcad.checks.clearance import sweep
+    from gearcad.checks.coning import coning_check, coning_factors
+    t_new, sw = median_time(lambda: sweep(eng, s.angles), repeat)
+    t_old, _ = median_time(lambda: sweep(eng, s.angles, by_period=False), repeat)
+    rows.append(("  2D sweep alone (by tooth period / every tooth)", t_new, t_old))
+    f = coning_factors(design, s.cup_length)
+    t_new, _ = median_time(lambda: coning_check(design, analysis.profile, analysis.cs, f,
+                                                s.angles, s.backlash_teeth, nominal=(eng, sw)),
+                           repeat)
+    t_old, _ = median_time(lambda: coning_check(design, analysis.profile, analysis.cs, f,
+                                                s.angles, s.backlash_teeth), repeat)
+    rows.append(("  coning alone (nominal section reused / own sweep)", t_new, t_old))
     t_new, r_new = median_time(lambda: check_3d(eng, angles=s.angles_3d, tol=s.tessellation),
                                repeat)
     t_old = None
