@@ -494,6 +494,13 @@ def plain_reason(r: dict, m3: dict) -> str:
 
 def write_html(path: Path, report: dict, figures: dict[str, Path], design=None,
                contact: list | None = None, captions: dict | None = None) -> Path:
+    """The report page: the verdict first, key figures, design inputs, figures, details."""
+    parts = (_head_sections(report, design, contact) + _figure_sections(figures, captions)
+             + _detail_sections(report) + ["</body></html>"])
+    return outputs.write_text(path, "\n".join(parts))
+
+
+def _head_sections(report: dict, design=None, contact: list | None = None) -> list[str]:
     s = report["summary"]
     cls, verdict, rule = _verdict(s)
     name = html.escape(report["name"])
@@ -525,6 +532,11 @@ def write_html(path: Path, report: dict, figures: dict[str, Path], design=None,
         pairs = [a + b for a, b in zip(rows[:half], rows[half:] + [["", ""]])]
         parts.append("<h2>Design inputs</h2>" + _table(["input", "value", "input", "value"],
                                                        pairs, "inputs"))
+    return parts
+
+
+def _figure_sections(figures: dict[str, Path], captions: dict | None) -> list[str]:
+    parts = []
     parts.append("<h2>Figures</h2>")
     captions = captions or {}
     for key, p in figures.items():
@@ -534,6 +546,12 @@ def write_html(path: Path, report: dict, figures: dict[str, Path], design=None,
                      f"src='data:image/png;base64,{data}'><figcaption>{html.escape(fname)}: "
                      f"{html.escape(captions.get(key, FIGURE_TITLES.get(key, key)))}"
                      f"</figcaption></figure>")
+    return parts
+
+
+def _detail_sections(report: dict) -> list[str]:
+    s = report["summary"]
+    parts = []
     parts.append("<h2>Details</h2>")
     parts.append(_details("Summary numbers", _table(["quantity", "value"], [
         [f"minimum clearance [{MU}]", _fmt(s["min_clearance"], UM)],
@@ -574,8 +592,7 @@ def write_html(path: Path, report: dict, figures: dict[str, Path], design=None,
         inner = f"<p>{html.escape(micro(st))}</p>" if isinstance(st, str) and st else ""
         parts.append(_details("3D confirmation (trimesh + python-fcl) and the 2D/3D comparison",
                               inner + mesh_3d_section(m3)))
-    parts.append("</body></html>")
-    return outputs.write_text(path, "\n".join(parts))
+    return parts
 
 
 FIGURE_TITLES = {
