@@ -53,36 +53,20 @@ class PartModel:
 
     def export_step(self, path) -> Path:
         """STEP AP214 with names and colours, written atomically."""
-        return self._export(path, lambda shape, tmp: _step(shape, tmp, self.name))
+        from gearcad.core.outputs import checked_output
+        from gearcad.solids.export import export_step
+
+        return export_step(self.shape, checked_output(path))
 
     def export_stl(self, path, tolerance: float | None = None) -> Path:
-        """Binary STL, watertight; ``tolerance`` is the chord error in mm (default 1e-3)."""
+        """Binary STL, watertight, written atomically; ``tolerance`` is the chord error in mm
+        (default 1e-3)."""
+        from gearcad.core.outputs import checked_output
         from gearcad.solids.export import STL_BODY_TOLERANCE, export_stl
 
         tol = STL_BODY_TOLERANCE if tolerance is None else float(tolerance)
         shape = getattr(self.shape, "cam", None) or self.shape   # the WG: its cam (one manifold)
-        return self._export(path, lambda _, tmp: export_stl(shape, tmp, None, tol, tol))
-
-    def _export(self, path, write) -> Path:
-        """Write through a file of the same name in a temporary folder beside ``path`` (the
-        writers want the real suffix), then rename it into place."""
-        import os
-        import tempfile
-
-        from gearcad.core.outputs import checked_output
-
-        target = checked_output(path)
-        with tempfile.TemporaryDirectory(prefix=f".{target.name}.", dir=target.parent) as tmp:
-            tmp_file = Path(tmp) / target.name
-            write(self.shape, tmp_file)
-            os.replace(tmp_file, target)
-        return target
-
-
-def _step(shape, path, name):
-    from gearcad.solids.export import export_step
-
-    return export_step(shape, path)
+        return export_stl(shape, checked_output(path), None, tol, tol)
 
 
 @dataclass(frozen=True)
@@ -139,22 +123,12 @@ def build(analysis: Analysis, progress: Progress = None) -> Parts:
 
     dims, shapes, checks, seconds = make_parts(analysis.design, analysis, progress)
     models = {name: PartModel(name, shape, solid_volume(shape)) for name, shape in shapes.items()}
-    asm = assembly({name: _detached(shape) for name, shape in shapes.items()})
+    asm = assembly(shapes)
     return Parts(design=analysis.design, analysis=analysis, dims=dims,
                  flexspline=models["flexspline"], circular_spline=models["circular_spline"],
                  wave_generator=models["wave_generator"],
                  assembly=PartModel("assembly", asm, sum(m.volume for m in models.values())),
                  outline_checks=checks, seconds=seconds)
-
-
-def _detached(shape):
-    """A copy of a part over the same OCCT shape, so that placing it in the assembly does not
-    re-parent the part itself (a part inside a compound tree no longer exports on its own)."""
-    import copy
-
-    out = copy.copy(shape)
-    out.label, out.color = shape.label, shape.color
-    return out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -203,13 +177,9 @@ def check(analysis: Analysis, out_dir=None, progress: Progress = None, *,
     from gearcad.checks import pipeline
     from gearcad.checks.settings import resolve_settings
 
-    t0 = time.perf_counter()
     s = resolve_settings(analysis.design, analysis.principle, run_3d, len(set(analysis.roots.s)),
                          settings.pop("coning", None), **settings)
-    ctx = pipeline.run_stages(pipeline.prepare(analysis.design, s, analysis, progress))
-    report = pipeline.report_dict(ctx)
-    ctx.timings["total"] = time.perf_counter() - t0
-    report["timings_s"] = dict(ctx.timings)
+    ctx, report = pipeline.evaluate(analysis.design, s, analysis, progress)
     if out_dir is not None:
         pipeline.write_report(ctx, report, out_dir)
     return check_result(report)
@@ -311,9 +281,7 @@ def _check_job(design, a, out_dir, angles, principle, run_3d, progress, worker, 
     t0 = time.perf_counter()
     settings = resolve_settings(design, principle, run_3d, len(set(a.roots.s)), None, angles=angles,
                                 coning_in_verdict=coning_in_verdict)
-    ctx = pipeline.run_stages(pipeline.prepare(design, settings, a, progress))
-    report = pipeline.report_dict(ctx)
-    ctx.timings["total"] = time.perf_counter() - t0
+    ctx, report = pipeline.evaluate(design, settings, a, progress)
     if worker is not None:
         result["build"] = worker.result()
     pipeline.write_report(ctx, report, out_dir)

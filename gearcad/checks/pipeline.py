@@ -387,12 +387,22 @@ def check_all(design: Design, out_dir, angles: int | None = None, cs_principle: 
                                 angles_3d=angles_3d, tessellation=tessellation,
                                 contact_tol=contact_tol, backlash_teeth=backlash_teeth,
                                 cup_length=cup_length, coning_in_verdict=coning_in_verdict)
-    ctx = run_stages(prepare(design, settings, analysis, progress))
-    report = report_dict(ctx)
-    ctx.timings["total"] = time.perf_counter() - t0
+    ctx, report = evaluate(design, settings, analysis, progress)
     write_report(ctx, report, out_dir)
     report["timings_s"]["total"] = time.perf_counter() - t0
     return report
+
+
+def evaluate(design: Design, settings: CheckSettings, analysis=None,
+             progress: Callable[[str], None] | None = print) -> tuple[CheckContext, dict]:
+    """Run every stage; returns the context and the report as data (nothing written yet:
+    :func:`write_report` writes it)."""
+    t0 = time.perf_counter()
+    ctx = run_stages(prepare(design, settings, analysis, progress))
+    report = report_dict(ctx)
+    ctx.timings["total"] = time.perf_counter() - t0
+    report["timings_s"] = dict(ctx.timings)
+    return ctx, report
 
 
 def _contact_summary(analysis) -> list | None:
