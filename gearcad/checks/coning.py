@@ -62,11 +62,12 @@ def coning_check(design, profile, cs, factors, angles: int = 181,
                     "worst_phi": float(sw.phi[k]),
                     "worst_flank": "right" if sw.right[k] <= sw.left[k] else "left",
                     "interfering_pairs": int((both < 0).sum()),
-                    "backlash_right": [_num(x) for x in bl["backlash_right"]],
-                    "backlash_left": [_num(x) for x in bl["backlash_left"]]})
+                    "backlash_right": [finite_or_none(x) for x in bl["backlash_right"]],
+                    "backlash_left": [finite_or_none(x) for x in bl["backlash_left"]]})
     return out
 
 
-def _num(v) -> float | None:
+def finite_or_none(v) -> float | None:
+    """A float, or None where it is not finite (JSON has no NaN)."""
     v = float(v)
     return v if math.isfinite(v) else None

@@ -19,6 +19,7 @@ from typing import Callable
 
 import numpy as np
 
+from gearcad.checks.coning import finite_or_none
 from gearcad.checks.settings import CheckSettings, resolve_settings
 from gearcad.core.design import Design
 
@@ -114,8 +115,8 @@ def stage_backlash(ctx: CheckContext) -> BacklashResult:
     table = [{"tooth": int(teeth[j]), "phi": float(bl["phi"][j]),
               "clearance_right": float(bl["clearance_right"][j]),
               "clearance_left": float(bl["clearance_left"][j]),
-              "backlash_right": _num(bl["backlash_right"][j]),
-              "backlash_left": _num(bl["backlash_left"][j])} for j in first]
+              "backlash_right": finite_or_none(bl["backlash_right"][j]),
+              "backlash_left": finite_or_none(bl["backlash_left"][j])} for j in first]
     return BacklashResult(lobe=bl, table=table)
 
 
@@ -264,7 +265,7 @@ def report_dict(ctx: CheckContext) -> dict:
         "summary": summary_section(ctx),
         "warnings": list(ctx.analysis.warnings),
         "backlash": bl.table,
-        "backlash_lobe": {k: [_num(x) for x in np.asarray(v, float)] for k, v in bl.lobe.items()
+        "backlash_lobe": {k: [finite_or_none(x) for x in np.asarray(v, float)] for k, v in bl.lobe.items()
                           if k not in ("rotation_right", "rotation_left")},
         "per_tooth": [{"tooth": int(i), "min_clearance_right": float(sw.right[j].min()),
                        "min_clearance_left": float(sw.left[j].min()),
@@ -414,10 +415,6 @@ def _contact_summary(analysis) -> list | None:
     except (ValueError, KeyError, TypeError, ArithmeticError):
         return None
 
-
-def _num(v) -> float | None:
-    v = float(v)
-    return v if math.isfinite(v) else None
 
 
 def verdict_lines(report: dict) -> list[str]:

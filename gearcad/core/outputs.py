@@ -133,6 +133,11 @@ def remove_stale(folder: str | Path, keep=()) -> list[Path]:
     return removed
 
 
+def new_file_mode() -> int:
+    """The permissions an ordinary new file gets under the current umask."""
+    return 0o666 & ~_umask()
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)

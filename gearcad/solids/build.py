@@ -16,7 +16,7 @@ import tomllib
 from dataclasses import asdict
 from pathlib import Path
 
-from gearcad.core.outputs import temp_dir, write_json
+from gearcad.core.outputs import new_file_mode, temp_dir, write_json
 from gearcad.core.errors import BuildError, DesignError
 
 FORMATS = ("step", "stl", "dxf")
@@ -100,12 +100,6 @@ def design_record(design, analysis, dims, parts, checks, files, stl_tol, timings
         "files": sorted(files),
         "timings_s": timings,
     }
-
-
-def _umask() -> int:
-    m = os.umask(0o022)
-    os.umask(m)
-    return m
 
 
 #: rough cost of each export on the reference (s), to share the exports between two processes
@@ -273,7 +267,7 @@ def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
                             (fine, coarse, E.STL_ANGULAR_TOLERANCE), timings)
         write_json(tmp / "design.json", rec)
         out_dir.mkdir(parents=True, exist_ok=True)
-        mode = 0o666 & ~_umask()
+        mode = new_file_mode()
         for name, final in written.items():
             os.chmod(tmp / name, mode)
             os.replace(tmp / name, final)
