@@ -213,9 +213,10 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
     the command's exit status.
 
     The solids and the checks need only the analysis, so with ``parallel`` (and where the
-    platform forks) the solids are built and exported in a forked worker while this process
-    writes the analysis record and runs the checks; the check report is written only once the
-    solids are complete, so a failing build leaves the same files behind as in the sequential
+    platform forks) the solids are built and exported in a forked worker, started before the
+    analysis so that it loads the CAD kernel meanwhile, while this process writes the analysis
+    record and runs the checks; the check report is drawn meanwhile and moved into place only
+    once the solids are complete, so a failing build leaves the same files behind as in the sequential
     order (``parallel=False``), and the files are the same either way."""
     from gearcad.core import outputs
     from gearcad.engineering.analysis_report import analysis_record, summary
@@ -226,14 +227,17 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
     out_dir = Path(out_dir)
     result: dict = {"name": design.name, "out": str(out_dir), "warnings": []}
     n = len(steps)
-    say(f"[1/{n}] conjugate analysis ({principle}) ...")
-    a = analyze(design, principle, "envelope", samples)
     worker = None
     if "build" in steps and "check" in steps and parallel:
         from gearcad.solids.worker import start_build
 
-        worker = start_build(design, a, out_dir, tuple(formats), progress)
+        # started now, it loads the CAD kernel while this process analyses
+        worker = start_build(design, None, out_dir, tuple(formats), progress)
     try:
+        say(f"[1/{n}] conjugate analysis ({principle}) ...")
+        a = analyze(design, principle, "envelope", samples)
+        if worker is not None:
+            worker.send_analysis(a)
         agreement = theory_agreement(a)
         cq = contact_quantities(a)
         say(summary(a, agreement, cq))
@@ -274,7 +278,8 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
 def _check_job(design, a, out_dir, angles, principle, run_3d, progress, worker, result,
                coning_in_verdict=None) -> dict:
     """The checks (as :func:`gearcad.checks.pipeline.check_all`); with a build ``worker``, the
-    report is written once the worker has delivered the solids (its error is raised first)."""
+    report is drawn meanwhile and moved into place once the worker has delivered the solids
+    (its error is raised instead, and no report is left)."""
     from gearcad.checks import pipeline
     from gearcad.checks.settings import resolve_settings
 
@@ -282,9 +287,12 @@ def _check_job(design, a, out_dir, angles, principle, run_3d, progress, worker, 
     settings = resolve_settings(design, principle, run_3d, len(set(a.roots.s)), None, angles=angles,
                                 coning_in_verdict=coning_in_verdict)
     ctx, report = pipeline.evaluate(design, settings, a, progress)
-    if worker is not None:
+
+    def solids_done():
         result["build"] = worker.result()
-    pipeline.write_report(ctx, report, out_dir)
+
+    # the report is drawn while the solids are exported, and moved in once they are complete
+    pipeline.write_report(ctx, report, out_dir, solids_done if worker is not None else None)
     report["timings_s"]["total"] = time.perf_counter() - t0
     return report
 

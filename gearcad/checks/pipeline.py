@@ -290,8 +290,11 @@ def report_dict(ctx: CheckContext) -> dict:
     return report
 
 
-def write_report(ctx: CheckContext, report: dict, out_dir) -> Path:
-    """Plots, ``report.html`` and ``report.json`` into ``out_dir/check/`` (atomically)."""
+def write_report(ctx: CheckContext, report: dict, out_dir,
+                 before_commit: Callable[[], None] | None = None) -> Path:
+    """Plots, ``report.html`` and ``report.json`` into ``out_dir/check/`` (atomically).
+    ``before_commit`` runs once the files are complete, before they are moved into place; if
+    it raises, nothing is written (the main job waits there for its solids)."""
     from gearcad.checks import report as rep
     from gearcad.checks.clearance import cs_window
     from gearcad.core import outputs
@@ -333,6 +336,8 @@ def write_report(ctx: CheckContext, report: dict, out_dir) -> Path:
         rep.write_html(tmp / "report.html", report, figs, design=ctx.design,
                        contact=contact)
         outputs.write_json(tmp / "report.json", report)
+        if before_commit is not None:
+            before_commit()
     report["paths"] = {"dir": str(target), "html": str(target / "report.html"),
                        "json": str(target / "report.json"),
                        **{k: str(target / v) for k, v in report["figures"].items()}}

@@ -11,6 +11,7 @@ from gearcad.core import outputs
 from gearcad.core.analysis import analyze
 from gearcad.core.design import load_design
 from gearcad.solids.build import _formats, build_all
+from gearcad.solids.worker import start_build
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -35,6 +36,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "teeth in mesh): assembly_meshing.step and assembly_meshing.glb")
 
 
+def _analysis(design, args, t0):
+    analysis = analyze(design, principle=args.principle, samples=args.samples)
+    print(f"analysis ({args.principle}): {time.perf_counter() - t0:.2f} s; CS arc gap "
+          f"{analysis.cs.gap * 1e3:.3f} um ({analysis.cs.gap_kind})", flush=True)
+    return analysis
+
+
 def run(args) -> int:
     t = time.perf_counter()
     formats = _formats(args.formats)
@@ -44,13 +52,19 @@ def run(args) -> int:
         parts = {k: dict(v) for k, v in design.parts.items()}
         parts.setdefault("circular_spline", {})["exact_spline"] = True
         design = replace(design, parts=parts)
-    analysis = analyze(design, principle=args.principle, samples=args.samples)
-    print(f"analysis ({args.principle}): {time.perf_counter() - t:.2f} s; CS arc gap "
-          f"{analysis.cs.gap * 1e3:.3f} um ({analysis.cs.gap_kind})")
     with outputs.design_output(args.out, design.name) as out_dir:
         if not args.assembled:
-            build_all(design, analysis, out_dir, formats, args.stl_tolerance)
+            # the worker loads the CAD kernel while this process analyses
+            worker = start_build(design, None, out_dir, formats, print,
+                                 stl_tolerance=args.stl_tolerance)
+            try:
+                analysis = _analysis(design, args, t)
+                worker.send_analysis(analysis)
+                worker.result()
+            finally:
+                worker.close()
             return 0
+        analysis = _analysis(design, args, t)
         from gearcad.solids.assembled import meshing_assembly, write_meshing
         from gearcad.solids.build import make_parts
 

@@ -103,8 +103,7 @@ def design_record(design, analysis, dims, parts, checks, files, stl_tol, timings
 
 
 #: rough cost of each export on the reference (s), to share the exports between two processes
-_COST = {"flexspline.stl": 2.5, "circular_spline.stl": 1.7, "assembly.step": 1.2,
-         "flexspline.step": 0.45, "circular_spline.step": 0.45, "wave_generator.step": 0.45,
+_COST = {"flexspline.stl": 2.5, "circular_spline.stl": 1.7, "flexspline.step": 0.45, "circular_spline.step": 0.45, "wave_generator.step": 0.45,
          "profiles.dxf": 0.4}
 
 
@@ -116,7 +115,6 @@ def export_jobs(formats, parts, dims, analysis, tmp: Path, fine: float, coarse: 
     if "step" in formats:
         for name in ("flexspline", "circular_spline", "wave_generator"):
             jobs[f"{name}.step"] = (lambda n=name: E.export_step(parts[n], tmp / f"{n}.step"))
-        jobs["assembly.step"] = lambda: E.export_step(E.assembly(parts), tmp / "assembly.step")
     if "stl" in formats:
         bands = {"flexspline": (dims.flexspline.r_root - 1e-6, dims.flexspline.r_tip + 1e-6),
                  "circular_spline": (dims.circular_spline.r_tip - 1e-6,
@@ -138,6 +136,25 @@ def export_jobs(formats, parts, dims, analysis, tmp: Path, fine: float, coarse: 
     return jobs
 
 
+ASSEMBLY_PARTS = ("flexspline", "circular_spline", "wave_generator")
+
+
+def write_assembly_step(parts: dict, tmp: Path) -> float:
+    """``assembly.step`` composed from the part files already in ``tmp``
+    (:mod:`gearcad.solids.step_assembly`), or through the STEP translator where a part file is
+    not in the layout it composes from. Returns the seconds it took."""
+    from gearcad.solids import export as E
+    from gearcad.solids.step_assembly import LayoutError, write_assembly
+
+    t = time.perf_counter()
+    try:
+        write_assembly([tmp / f"{n}.step" for n in ASSEMBLY_PARTS], tmp / "assembly.step",
+                       E.ASSEMBLY_NAME)
+    except LayoutError:
+        E.export_step(E.assembly(parts), tmp / "assembly.step")
+    return time.perf_counter() - t
+
+
 def _timed(jobs: dict, names) -> dict:
     out = {}
     for n in names:
@@ -151,8 +168,8 @@ def run_jobs(jobs: dict, parallel: bool = True) -> dict:
     """Run the export jobs; returns {file name: seconds} (and ``_wall``). With ``parallel``
     the jobs are shared by their rough cost between this process and a forked child (the
     parts are inherited, nothing is copied back but the timings): the STEP writer and the
-    mesher are single-threaded, so the two halves run on the two cores. The child meshes
-    without OCCT's thread pool (threads do not survive a fork). An error in either half is
+    mesher are single-threaded, so the two halves run on the two cores. The child uses
+    no OCCT thread pool (threads do not survive a fork). An error in either half is
     raised here; the files are all in the caller's temporary folder."""
     import multiprocessing
 
@@ -192,9 +209,9 @@ def run_jobs(jobs: dict, parallel: bool = True) -> dict:
 
 
 def _child_jobs(conn, jobs, names):
-    from gearcad.solids import export as E
+    from gearcad.solids.kernel import no_threads
 
-    E.MESH_IN_PARALLEL = False
+    no_threads()
     try:
         conn.send(("ok", _timed(jobs, names)))
     except BaseException as exc:  # noqa: BLE001 - raised again in the parent
@@ -202,6 +219,12 @@ def _child_jobs(conn, jobs, names):
         conn.send(("error", exc if isinstance(exc, (BuildError, DesignError)) else msg))
     finally:
         conn.close()
+
+
+def load_kernel() -> None:
+    """Import the CAD kernel and the modules that build and export the parts (what a worker
+    does while the analysis runs elsewhere)."""
+    from gearcad.solids import export, parts  # noqa: F401
 
 
 def make_parts(design, analysis, progress=print):
@@ -253,6 +276,9 @@ def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
         for name in jobs:
             written[name] = out_dir / name
         seconds = run_jobs(jobs, parallel)
+        if "step" in formats:
+            written["assembly.step"] = out_dir / "assembly.step"
+            seconds["assembly.step"] = write_assembly_step(parts, tmp)
         for fmt, label in (("step", "STEP: 3 parts + assembly"),
                            ("stl", f"STL: flank tolerance {fine:g} mm, body {coarse:g} mm"),
                            ("dxf", "DXF: FS and CS outlines")):

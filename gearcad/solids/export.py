@@ -29,7 +29,7 @@ from gearcad.core.geometry2d import Arc, Line
 STL_FLANK_TOLERANCE = 1e-5   # mm, chord error on the tooth faces
 STL_BODY_TOLERANCE = 1e-3    # mm, chord error elsewhere
 STL_ANGULAR_TOLERANCE = 0.1  # rad
-MESH_IN_PARALLEL = True      # OCCT's thread pool (off in a forked process: no threads there)
+ASSEMBLY_NAME = "harmonic_drive"
 
 
 # ----------------------------------------------------------------------------------------------
@@ -59,7 +59,7 @@ def assembly(parts: dict):
     from build123d import Compound
 
     kids = [copy.copy(parts[n]) for n in ("flexspline", "circular_spline", "wave_generator")]
-    return Compound(children=kids, label="harmonic_drive")
+    return Compound(children=kids, label=ASSEMBLY_NAME)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -126,12 +126,14 @@ def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
     from OCP.Message import Message_ProgressRange
     from OCP.TopoDS import TopoDS_Compound
 
+    from gearcad.solids import kernel as K
+
     def params(deflection, algo, interior=True):
         p = IMeshTools_Parameters()
         p.Deflection = deflection
         p.Angle = angular
         p.Relative = False
-        p.InParallel = MESH_IN_PARALLEL    # faces meshed on all cores
+        p.InParallel = K.threads_allowed()    # faces meshed on all cores
         p.MeshAlgo = algo
         p.InternalVerticesMode = interior
         p.ControlSurfaceDeflection = interior

@@ -241,8 +241,23 @@ def volume(shape: TopoDS_Shape) -> float:
     return props.Mass()
 
 
+_THREADS = [True]
+
+
+def threads_allowed() -> bool:
+    """Whether the kernel may use OCCT's thread pool (the validity check, the mesher)."""
+    return _THREADS[0]
+
+
+def no_threads() -> None:
+    """Keep the kernel off OCCT's thread pool in this process: call it in a process forked
+    from one that had the kernel loaded, whose pool threads did not survive the fork (a task
+    waiting on them would wait for ever)."""
+    _THREADS[0] = False
+
+
 def check_valid(shape, what: str):
-    if not BRepCheck_Analyzer(shape, True, True).IsValid():
+    if not BRepCheck_Analyzer(shape, True, threads_allowed()).IsValid():
         raise BuildError(f"{what}: the solid fails the kernel's validity check (is_valid)")
     v = volume(shape)
     if not v > 0:

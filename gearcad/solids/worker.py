@@ -1,12 +1,14 @@
 """The solids of a design built and exported in a forked worker process, so that the caller can
-run the meshing checks on the other core meanwhile.
+run the analysis and the meshing checks on the other core meanwhile.
 
-The worker is a fork of the caller after the analysis: it inherits the analysis as it is (no
-pickling, no second analysis) and runs :func:`gearcad.solids.build.build_all`, which writes the
-files atomically as always. Its progress lines and its result (or its one-line error) come back
-through a pipe; a thread of the caller hands the lines to the caller's ``progress`` as they
-arrive. Where the platform cannot fork, :func:`start_build` builds in the caller instead and
-the result is ready at once.
+The worker is a fork of the caller. Started before the analysis (:func:`start_build` with no
+analysis), it imports the CAD kernel, which takes about as long as the analysis, while the
+caller analyses; :meth:`BuildWorker.send_analysis` then hands it the analysis (pickled, a few
+hundred kilobytes). Started after it, the worker inherits the analysis as it is. Either way it
+runs :func:`gearcad.solids.build.build_all`, which writes the files atomically as always. Its
+progress lines and its result (or its one-line error) come back through a pipe; a thread of the
+caller hands the lines to the caller's ``progress`` as they arrive. Where the platform cannot
+fork, :func:`start_build` builds in the caller instead (at once, or when the analysis is sent).
 """
 
 from __future__ import annotations
@@ -15,6 +17,10 @@ import multiprocessing
 import os
 import sys
 import threading
+
+
+def can_fork() -> bool:
+    return "fork" in multiprocessing.get_all_start_methods() and sys.platform != "win32"
 
 
 class BuildWorker:
@@ -41,6 +47,10 @@ class BuildWorker:
         except (EOFError, OSError):
             return
 
+    def send_analysis(self, analysis) -> None:
+        """Hand the analysis to a worker started without one (it waits for it)."""
+        self._conn.send(("analysis", analysis))
+
     def result(self) -> dict:
         """The files written ({kind: Path}); raises the build's DesignError or BuildError."""
         from gearcad.core.errors import BuildError
@@ -63,11 +73,23 @@ class BuildWorker:
         self._conn.close()
 
 
-class _Done:
-    """The build already ran in the caller (no fork on this platform)."""
+class _InCaller:
+    """No fork on this platform: the build runs in the caller, at once or when the analysis
+    is sent."""
 
-    def __init__(self, outcome):
-        self._outcome = outcome
+    def __init__(self, design, out_dir, formats, progress, kwargs):
+        self._args = (design, out_dir, formats, progress, kwargs)
+        self._outcome = None
+
+    def send_analysis(self, analysis) -> None:
+        from gearcad.solids.build import build_all
+
+        design, out_dir, formats, progress, kwargs = self._args
+        try:
+            self._outcome = ("ok", build_all(design, analysis, out_dir, formats=formats,
+                                             progress=progress, **kwargs))
+        except Exception as exc:  # noqa: BLE001 - raised again by result()
+            self._outcome = ("error", exc)
 
     def result(self) -> dict:
         kind, payload = self._outcome
@@ -83,18 +105,28 @@ def _stop(signum, frame):
     raise KeyboardInterrupt   # the build removes its temporary folder on the way out
 
 
-def _child(conn, design, analysis, out_dir, formats):
+def _child(conn, design, analysis, out_dir, formats, kwargs, kernel_inherited):
     import signal
 
     from gearcad.core.errors import BuildError, DesignError
-    from gearcad.solids.build import build_all
 
     signal.signal(signal.SIGTERM, _stop)
-
     try:
+        if kernel_inherited:
+            # the caller had the kernel loaded: its thread pool did not survive the fork
+            from gearcad.solids.kernel import no_threads
+
+            no_threads()
+        from gearcad.solids.build import build_all, load_kernel
+
+        if analysis is None:
+            load_kernel()                       # while the caller analyses
+            kind, analysis = conn.recv()
         written = build_all(design, analysis, out_dir, formats=formats,
-                            progress=lambda m: conn.send(("say", m)))
+                            progress=lambda m: conn.send(("say", m)), **kwargs)
         conn.send(("ok", written))
+    except EOFError:
+        pass                                    # the caller ended before the analysis
     except (DesignError, BuildError) as exc:
         conn.send(("error", exc))
     except BaseException as exc:  # noqa: BLE001 - reported to the caller as one line
@@ -104,23 +136,23 @@ def _child(conn, design, analysis, out_dir, formats):
         conn.close()
 
 
-def start_build(design, analysis, out_dir, formats, progress=print):
+def start_build(design, analysis, out_dir, formats, progress=print, **kwargs):
     """Start :func:`~gearcad.solids.build.build_all` in a forked worker; returns an object with
-    ``result()`` (waits; the files written, or the build's error raised) and ``close()``."""
-    if "fork" not in multiprocessing.get_all_start_methods() or sys.platform == "win32":
-        from gearcad.solids.build import build_all
-
-        try:
-            return _Done(("ok", build_all(design, analysis, out_dir, formats=formats,
-                                          progress=progress)))
-        except Exception as exc:  # noqa: BLE001 - raised again by result()
-            return _Done(("error", exc))
+    ``result()`` (waits; the files written, or the build's error raised), ``close()`` and, for
+    ``analysis=None`` (the worker loads the CAD kernel and waits), ``send_analysis(a)``.
+    ``kwargs`` go to ``build_all`` (``stl_tolerance``)."""
+    if not can_fork():
+        job = _InCaller(design, out_dir, formats, progress, kwargs)
+        if analysis is not None:
+            job.send_analysis(analysis)
+        return job
     ctx = multiprocessing.get_context("fork")
-    parent, child = ctx.Pipe(duplex=False)
+    parent, child = ctx.Pipe(duplex=True)
     for stream in (sys.stdout, sys.stderr):
         stream.flush()
     # not a daemon: the build shares its exports with a child of its own
-    proc = ctx.Process(target=_child, args=(child, design, analysis, os.fspath(out_dir), formats))
+    proc = ctx.Process(target=_child, args=(child, design, analysis, os.fspath(out_dir), formats,
+                                            kwargs, "OCP" in sys.modules))
     proc.start()
     child.close()
     return BuildWorker(proc, parent, progress)

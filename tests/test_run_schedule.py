@@ -1,0 +1,78 @@
+"""The main job's schedule: the solids worker started before the analysis, the report drawn
+while the solids are exported, the CAD kernel loaded without scikit-learn. Each faster path is
+compared with the plain one."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip("build123d")
+
+
+def test_build123d_loads_without_scikit_learn_and_its_dbscan_still_works():
+    code = ("import sys, gearcad.solids.parts\n"
+            "assert 'build123d' in sys.modules and 'sklearn' not in sys.modules\n"
+            "import build123d.brep_from_stl as b\n"
+            "d = b.DBSCAN(eps=0.5, min_samples=1)\n"
+            "from sklearn.cluster import DBSCAN\n"
+            "assert isinstance(d, DBSCAN)\n"
+            "import numpy as np\n"
+            "print(d.fit(np.array([[0.0], [0.1], [5.0]])).labels_.tolist())\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip() == "[0, 0, 1]"
+
+
+def _tree(folder):
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())
+
+
+def _without_timings(path):
+    rec = json.loads(path.read_text())
+    rec.pop("timings_s", None)
+    rec.pop("paths", None)
+    return rec
+
+
+def test_the_worker_started_early_writes_what_the_sequential_job_writes(reference_design,
+                                                                       tmp_path):
+    from gearcad.api import run
+
+    design = reference_design.replace(name="sched")
+    out = {}
+    for parallel in (True, False):
+        d = tmp_path / str(parallel) / design.name
+        res = run(design, d, formats=("dxf",), angles=24, run_3d=False, progress=None,
+                  parallel=parallel)
+        out[parallel] = (d, res)
+    (da, ra), (db, rb) = out[True], out[False]
+    assert _tree(da) == _tree(db)
+    assert {p for p in _tree(da)} >= {"analysis.json", "design.json", "profiles.dxf",
+                                      "check/report.json", "check/report.html"}
+    for name in ("analysis.json", "check/report.json"):
+        assert _without_timings(da / name) == _without_timings(db / name), name
+    ja, jb = _without_timings(da / "design.json"), _without_timings(db / "design.json")
+    assert ja == jb
+    assert ra["check"]["summary"] == rb["check"]["summary"]
+    assert sorted(ra["build"]) == sorted(rb["build"])
+
+
+def test_a_failed_build_leaves_no_report(reference_design, tmp_path, monkeypatch):
+    from gearcad.api import run
+    from gearcad.core.errors import BuildError
+    import gearcad.solids.build as B
+
+    def broken(design, *args, **kwargs):
+        raise BuildError(f"{design.name}: the kernel refused the rim (test)")
+
+    monkeypatch.setattr(B, "build_all", broken)     # the fork inherits it
+    d = tmp_path / "failed"
+    with pytest.raises(BuildError, match="refused the rim"):
+        run(reference_design.replace(name="failed"), d, formats=("dxf",), angles=24,
+            run_3d=False, progress=None)
+    assert not (d / "check").exists()
+    assert not [p for p in tmp_path.rglob("*") if "tmp" in p.name or p.name.startswith(".")]
