@@ -76,3 +76,30 @@ def test_a_failed_build_leaves_no_report(reference_design, tmp_path, monkeypatch
             run_3d=False, progress=None)
     assert not (d / "check").exists()
     assert not [p for p in tmp_path.rglob("*") if "tmp" in p.name or p.name.startswith(".")]
+
+
+def test_parts_built_in_two_processes_give_the_same_files(tmp_path):
+    from designs import corner_designs
+    from gearcad.core.analysis import analyze
+    from gearcad.solids.build import build_all
+    from test_speed_paths import _step_text
+
+    design = corner_designs()[7]
+    a = analyze(design)
+    out = {}
+    for parallel in (True, False):
+        d = tmp_path / str(parallel) / design.name
+        build_all(design, a, d, formats=("step", "stl", "dxf"), progress=None,
+                  parallel=parallel)
+        out[parallel] = d
+    names = _tree(out[True])
+    assert names == _tree(out[False])
+    assert "assembly.step" in names and "circular_spline.stl" in names
+    for n in names:
+        x, y = (out[True] / n).read_bytes(), (out[False] / n).read_bytes()
+        if n == "design.json":
+            assert _without_timings(out[True] / n) == _without_timings(out[False] / n)
+        elif n.endswith(".step"):
+            assert _step_text(x) == _step_text(y), n
+        elif n.endswith(".stl"):
+            assert x == y, n

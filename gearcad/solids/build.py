@@ -48,9 +48,44 @@ def solid_volume(part) -> float:
     return vol
 
 
-def design_record(design, analysis, dims, parts, checks, files, stl_tol, timings) -> dict:
+def solid_records(parts: dict) -> dict:
+    """What design.json says of each part present in ``parts``: volume, bounding box, faces and
+    the part's own dimensions."""
+    solids = {}
+    for name, part in parts.items():
+        # validity was checked (BRepCheck_Analyzer, as is_valid) when each solid was built
+        solids[name] = {"volume_mm3": solid_volume(part), "bbox_mm": _bbox(part),
+                        "faces": len(part.faces()), "valid": True}
+    if "flexspline" in parts:
+        fs = parts["flexspline"]
+        solids["flexspline"].update(z=fs.z, pitch_radius=fs.pitch_radius,
+                                    root_radius=fs.root_radius, tip_radius=fs.tip_radius,
+                                    bore_radius=fs.bore_radius, neutral_radius=fs.neutral_radius)
+    if "circular_spline" in parts:
+        csp = parts["circular_spline"]
+        solids["circular_spline"].update(z=csp.z, pitch_radius=csp.pitch_radius,
+                                         root_radius=csp.root_radius, tip_radius=csp.tip_radius,
+                                         outer_radius=csp.outer_radius,
+                                         flanks="exact spline" if csp.exact_spline
+                                         else "fitted arcs")
+    if "wave_generator" in parts:
+        cam = parts["wave_generator"].cam
+        solids["wave_generator"].update(cam_major_radius=cam.major_radius,
+                                        cam_minor_radius=cam.minor_radius,
+                                        cam_profile_max_error_mm=cam.profile_error,
+                                        cam_arcs=len(cam.pieces))
+    return solids
+
+
+def outline_checks(parts: dict) -> dict:
+    return {n: parts[n].outline_check.as_dict() for n in ("flexspline", "circular_spline")
+            if n in parts}
+
+
+def design_record(design, analysis, dims, solids, checks, files, stl_tol, timings) -> dict:
     """Everything design.json holds: every input, every derived value, the fitted CS arcs and
-    the arc gap, the resolved part dimensions and what the solids measure."""
+    the arc gap, the resolved part dimensions and what the solids measure (``solids``: the
+    :func:`solid_records` of the three parts)."""
     tooth = asdict(design.tooth)
     tooth["delta_L_deg"] = math.degrees(design.tooth.delta_L)
     tooth["hf"] = design.tooth.hf
@@ -58,24 +93,7 @@ def design_record(design, analysis, dims, parts, checks, files, stl_tol, timings
     if design.source and Path(design.source).is_file():
         template = tomllib.loads(Path(design.source).read_text(encoding="utf-8"))
     cs = analysis.cs
-    solids = {}
-    for name, part in parts.items():
-        # validity was checked (BRepCheck_Analyzer, as is_valid) when each solid was built
-        solids[name] = {"volume_mm3": solid_volume(part), "bbox_mm": _bbox(part),
-                        "faces": len(part.faces()), "valid": True}
-    fs, csp = parts["flexspline"], parts["circular_spline"]
-    solids["flexspline"].update(z=fs.z, pitch_radius=fs.pitch_radius, root_radius=fs.root_radius,
-                                tip_radius=fs.tip_radius, bore_radius=fs.bore_radius,
-                                neutral_radius=fs.neutral_radius)
-    solids["circular_spline"].update(z=csp.z, pitch_radius=csp.pitch_radius,
-                                     root_radius=csp.root_radius, tip_radius=csp.tip_radius,
-                                     outer_radius=csp.outer_radius,
-                                     flanks="exact spline" if csp.exact_spline else "fitted arcs")
-    cam = parts["wave_generator"].cam
-    solids["wave_generator"].update(cam_major_radius=cam.major_radius,
-                                    cam_minor_radius=cam.minor_radius,
-                                    cam_profile_max_error_mm=cam.profile_error,
-                                    cam_arcs=len(cam.pieces))
+    solids = {n: solids[n] for n in ("flexspline", "circular_spline", "wave_generator")}
     return {
         "name": design.name,
         "units": {"length": "mm", "angle": "rad (keys ending _deg: degrees)"},
@@ -114,16 +132,17 @@ def export_jobs(formats, parts, dims, analysis, tmp: Path, fine: float, coarse: 
     jobs = {}
     if "step" in formats:
         for name in ("flexspline", "circular_spline", "wave_generator"):
-            jobs[f"{name}.step"] = (lambda n=name: E.export_step(parts[n], tmp / f"{n}.step"))
+            if name in parts:
+                jobs[f"{name}.step"] = (lambda n=name: E.export_step(parts[n], tmp / f"{n}.step"))
     if "stl" in formats:
         bands = {"flexspline": (dims.flexspline.r_root - 1e-6, dims.flexspline.r_tip + 1e-6),
                  "circular_spline": (dims.circular_spline.r_tip - 1e-6,
                                      dims.circular_spline.r_root + 1e-6),
                  "wave_generator": None}
-        bodies = {"flexspline": parts["flexspline"],
-                  "circular_spline": parts["circular_spline"],
-                  "wave_generator": parts["wave_generator"].cam}
-        if getattr(parts["wave_generator"], "bearing", None) is not None:
+        bodies = {n: parts[n] for n in ("flexspline", "circular_spline") if n in parts}
+        if "wave_generator" in parts:
+            bodies["wave_generator"] = parts["wave_generator"].cam
+        if getattr(parts.get("wave_generator"), "bearing", None) is not None:
             # its own file: cam and ring share the cam surface, one mesh would not be
             # a closed manifold
             bodies["wave_generator_bearing"] = parts["wave_generator"].bearing
@@ -131,7 +150,7 @@ def export_jobs(formats, parts, dims, analysis, tmp: Path, fine: float, coarse: 
         for name, body in bodies.items():
             jobs[f"{name}.stl"] = (lambda n=name, b=body: E.export_stl(b, tmp / f"{n}.stl",
                                                                       bands[n], fine, coarse))
-    if "dxf" in formats:
+    if "dxf" in formats and "flexspline" in parts:
         jobs["profiles.dxf"] = lambda: E.export_dxf(analysis, tmp / "profiles.dxf")
     return jobs
 
@@ -155,9 +174,9 @@ def write_assembly_step(parts: dict, tmp: Path) -> float:
     return time.perf_counter() - t
 
 
-def _timed(jobs: dict, names) -> dict:
+def _timed(jobs: dict, names=None) -> dict:
     out = {}
-    for n in names:
+    for n in (jobs if names is None else names):
         t = time.perf_counter()
         jobs[n]()
         out[n] = time.perf_counter() - t
@@ -238,9 +257,7 @@ def make_parts(design, analysis, progress=print):
     dims = part_dims(design, analysis)
     say(f"building {design.name}: FS {design.z1} teeth, CS {design.z2} teeth")
     parts = build_parts(analysis, dims, say)
-    checks = {"flexspline": parts["flexspline"].outline_check.as_dict(),
-              "circular_spline": parts["circular_spline"].outline_check.as_dict()}
-    return dims, parts, checks, time.perf_counter() - t0
+    return dims, parts, outline_checks(parts), time.perf_counter() - t0
 
 
 def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
@@ -253,9 +270,13 @@ def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
     every one of them is complete; on any error nothing is left behind. Raises DesignError for
     bad part dimensions and BuildError for kernel failures (one line each).
 
-    With ``parallel`` (and where the platform forks), the exports are shared between this
-    process and a forked one (see :func:`run_jobs`); the files are the same either way."""
+    With ``parallel`` (and where the platform forks) the work is shared with a forked process:
+    the parts not yet built are built in two halves, the flexspline here and the circular
+    spline and wave generator there, each half writing its own exports (:func:`split_build`);
+    parts already built share their exports (:func:`run_jobs`). The assembly is composed from
+    the part files once both halves are done. The files are the same either way."""
     from gearcad.solids import export as E
+    from gearcad.solids.worker import can_fork
 
     say = progress or (lambda *_: None)
     formats = _formats(formats)
@@ -265,19 +286,26 @@ def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
     coarse = max(E.STL_BODY_TOLERANCE, fine)
     timings = {}
     t0 = time.perf_counter()
-    dims, parts, checks, t_solids = built or make_parts(design, analysis, say)
-    timings["solids"] = t_solids
+    split = built is None and parallel and can_fork()
+    if split:
+        from gearcad.solids.dims import part_dims
+
+        dims = part_dims(design, analysis)
+        say(f"building {design.name}: FS {design.z1} teeth, CS {design.z2} teeth")
+    else:
+        dims, parts, checks, timings["solids"] = built or make_parts(design, analysis, say)
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = temp_dir(out_dir, "build")
-    written: dict[str, Path] = {}
     try:
-        jobs = export_jobs(formats, parts, dims, analysis, tmp, fine, coarse)
-        for name in jobs:
-            written[name] = out_dir / name
-        seconds = run_jobs(jobs, parallel)
+        if split:
+            parts, solids, checks, seconds, timings["solids"] = split_build(
+                analysis, dims, formats, tmp, fine, coarse, say)
+        else:
+            seconds = run_jobs(export_jobs(formats, parts, dims, analysis, tmp, fine, coarse),
+                               parallel)
+            solids = solid_records(parts)
         if "step" in formats:
-            written["assembly.step"] = out_dir / "assembly.step"
             seconds["assembly.step"] = write_assembly_step(parts, tmp)
         for fmt, label in (("step", "STEP: 3 parts + assembly"),
                            ("stl", f"STL: flank tolerance {fine:g} mm, body {coarse:g} mm"),
@@ -285,11 +313,12 @@ def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
             if fmt in formats:
                 timings[fmt] = sum(t for n, t in seconds.items() if n.endswith("." + fmt))
                 say(f"  {label}, {timings[fmt]:.2f} s")
-        if parallel and len(jobs) > 1:
+        if "_wall" in seconds:
             timings["exports_wall"] = seconds["_wall"]
-        written["design.json"] = out_dir / "design.json"
+        names = sorted(n for n in seconds if not n.startswith("_")) + ["design.json"]
+        written = {n: out_dir / n for n in names}
         timings["total"] = time.perf_counter() - t0
-        rec = design_record(design, analysis, dims, parts, checks, written,
+        rec = design_record(design, analysis, dims, solids, checks, written,
                             (fine, coarse, E.STL_ANGULAR_TOLERANCE), timings)
         write_json(tmp / "design.json", rec)
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -310,3 +339,68 @@ def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
     return written
 
 
+#: the half of the parts built in the forked process of :func:`split_build`
+FORKED_PARTS = ("circular_spline", "wave_generator")
+
+
+def split_build(analysis, dims, formats, tmp: Path, fine: float, coarse: float, say):
+    """The parts built and exported in two processes: the flexspline (and the DXF) here, the
+    circular spline and the wave generator in a forked child, which sends back its timings,
+    what design.json says of its parts and its progress lines. Returns (the parts built here,
+    the solid records of all three, the outline checks, {file: seconds}, solids seconds)."""
+    import multiprocessing
+
+    from gearcad.solids.parts import build_parts
+
+    ctx = multiprocessing.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_child_parts, daemon=True,
+                       args=(send, analysis, dims, formats, tmp, fine, coarse))
+    t0 = time.perf_counter()
+    proc.start()
+    send.close()
+    try:
+        mine = build_parts(analysis, dims, say, names=("flexspline",))
+        t_mine = time.perf_counter() - t0
+        seconds = _timed(export_jobs(formats, mine, dims, analysis, tmp, fine, coarse),
+                         None)
+        try:
+            kind, payload = recv.recv()
+        except EOFError:
+            kind, payload = "error", f"the build worker ended (exit code {proc.exitcode})"
+    except BaseException:
+        proc.terminate()
+        raise
+    finally:
+        proc.join()
+        recv.close()
+    if kind == "error":
+        raise RuntimeError(payload) if isinstance(payload, str) else payload
+    lines, theirs, solids, checks, t_theirs = payload
+    for line in lines:
+        say(line)
+    seconds.update(theirs)
+    seconds["_wall"] = time.perf_counter() - t0
+    solids.update(solid_records(mine))
+    checks.update(outline_checks(mine))
+    return mine, solids, checks, seconds, max(t_mine, t_theirs)
+
+
+def _child_parts(conn, analysis, dims, formats, tmp, fine, coarse):
+    from gearcad.solids.kernel import no_threads
+    from gearcad.solids.parts import build_parts
+
+    no_threads()
+    try:
+        lines = []
+        t = time.perf_counter()
+        parts = build_parts(analysis, dims, lines.append, names=FORKED_PARTS)
+        t_parts = time.perf_counter() - t
+        seconds = _timed(export_jobs(formats, parts, dims, analysis, tmp, fine, coarse), None)
+        conn.send(("ok", (lines, seconds, solid_records(parts), outline_checks(parts),
+                          t_parts)))
+    except BaseException as exc:  # noqa: BLE001 - raised again in the parent
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        conn.send(("error", exc if isinstance(exc, (BuildError, DesignError)) else msg))
+    finally:
+        conn.close()

@@ -324,9 +324,12 @@ class WaveGeneratorBearing(BasePartObject):
         self.color = COLORS["bearing"]
 
 
-def build_parts(analysis, dims, progress=None):
-    """Build the three parts; returns dict name -> build123d part (``wave_generator`` is a
-    Compound of cam and bearing ring when the ring is modelled)."""
+PART_NAMES = ("flexspline", "circular_spline", "wave_generator")
+
+
+def build_parts(analysis, dims, progress=None, names=PART_NAMES):
+    """Build the parts ``names`` (all three by default); returns dict name -> build123d part
+    (``wave_generator`` is a Compound of cam and bearing ring when the ring is modelled)."""
     import time
 
     from build123d import Compound
@@ -334,12 +337,16 @@ def build_parts(analysis, dims, progress=None):
     say = progress or (lambda *_: None)
     out = {}
     t = time.perf_counter()
-    out["flexspline"] = Flexspline(analysis, dims.flexspline)
-    say(f"  flexspline: {out['flexspline'].z} teeth, valid, {time.perf_counter() - t:.2f} s")
+    if "flexspline" in names:
+        out["flexspline"] = Flexspline(analysis, dims.flexspline)
+        say(f"  flexspline: {out['flexspline'].z} teeth, valid, {time.perf_counter() - t:.2f} s")
     t = time.perf_counter()
-    out["circular_spline"] = CircularSpline(analysis, dims.circular_spline)
-    say(f"  circular spline: {out['circular_spline'].z} teeth, valid, "
-        f"{time.perf_counter() - t:.2f} s")
+    if "circular_spline" in names:
+        out["circular_spline"] = CircularSpline(analysis, dims.circular_spline)
+        say(f"  circular spline: {out['circular_spline'].z} teeth, valid, "
+            f"{time.perf_counter() - t:.2f} s")
+    if "wave_generator" not in names:
+        return out
     t = time.perf_counter()
     cam = WaveGeneratorCam(analysis, dims.wave_generator)
     if dims.wave_generator.bearing_ring:
