@@ -156,9 +156,9 @@ def stage_table(design, analysis, repeat: int, reference_3d: bool) -> list[tuple
     from gearcad.core.conjugate import max_depth
     a0 = analyze(design)
     t_new, _ = median_time(lambda: max_depth(a0.kinematics, a0.profile, a0.roots.xy), repeat)
-    t_old, _ = median_time(lambda: max_depth(a0.kinematics, a0.profile, a0.roots.xy, iters=30),
-                           repeat)
-    rows.append(("  of it: contact test (20 / 30 golden steps per cell)", t_new, t_old))
+    t_old, _ = median_time(lambda: max_depth(a0.kinematics, a0.profile, a0.roots.xy, iters=30,
+                                             fast=False), repeat)
+    rows.append(("  of it: contact test (now / exhaustive, 30 golden steps)", t_new, t_old))
     dims = part_dims(design, analysis)
     for name, new, old in (
             ("solid: flexspline", lambda: Flexspline(analysis, dims.flexspline),
@@ -234,7 +234,8 @@ def stage_table(design, analysis, repeat: int, reference_3d: bool) -> list[tuple
 
 def step_table(parts, old_parts, analysis) -> list[dict]:
     from gearcad.solids import export as E
-    from gearcad.solids.build import solid_volume
+    from gearcad.solids.build import ASSEMBLY_PARTS, solid_volume
+    from gearcad.solids.step_assembly import write_assembly
 
     out = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -245,7 +246,11 @@ def step_table(parts, old_parts, analysis) -> list[dict]:
                 path = tmp / f"{tag}_{name}.step"
                 shape = E.assembly(pp) if name == "assembly" else pp[name]
                 t = time.perf_counter()
-                E.export_step(shape, path, pcurves=pc and name != "assembly")
+                if name == "assembly" and tag == "now":      # composed from the part files
+                    write_assembly([tmp / f"now_{n}.step" for n in ASSEMBLY_PARTS], path,
+                                   E.ASSEMBLY_NAME)
+                else:
+                    E.export_step(shape, path, pcurves=pc and name != "assembly")
                 row[f"{tag}_write_s"] = time.perf_counter() - t
                 row[f"{tag}_mb"] = path.stat().st_size / 1e6
                 row[f"{tag}_read_ocp_s"] = read_ocp(path)

@@ -226,8 +226,8 @@ def cell_signed_distance(profile, x, y, rim_right, rim_left) -> np.ndarray:
 
 
 def max_depth(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
-              cells: int = 720, chunk: int = 256, iters: int = GOLDEN_ITERATIONS
-              ) -> tuple[np.ndarray, np.ndarray]:
+              cells: int = 720, chunk: int = 256, iters: int = GOLDEN_ITERATIONS,
+              fast: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Deepest penetration of S2 ``points`` into the FS tooth over every pose of one lobe.
 
     The depth is the Euclidean signed distance to the outline of the tooth's cell, rim
@@ -235,11 +235,21 @@ def max_depth(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
     gives it at the cell ends; between two of them it cannot exceed the larger end value by
     more than ``L dt / 2``, with ``L`` a bound on the speed of the point relative to the tooth
     frame (``|psi_t| |p - o2| + |o2_t|``) and ``dt`` the cell. Every cell whose bound exceeds
-    the best scanned value is refined by a golden-section search. Returns ``(depth,
-    t_at_max)``: the largest depth, mm (the true Euclidean maximum, to the tolerance of the
-    search, for covers of any depth), and the motion parameter where it occurs. ``iters``
-    golden-section steps shrink a cell of the default scan to 3e-7 rad, where the depth
-    changes by less than 0.3 nm.
+    the best scanned value is refined by a golden-section search. Returns ``(depth, t_at_max)``: the largest depth, mm
+    (the true Euclidean maximum, to the tolerance of the search, for covers of any depth), and
+    the motion parameter where it occurs. ``iters`` golden-section steps shrink a cell of the
+    default scan to 3e-7 rad, where the depth changes by less than 0.3 nm.
+
+    ``fast`` (the default) takes two shortcuts that change no result beyond rounding
+    (tested against ``fast=False`` over the design space):
+
+    * a scan pose where the point lies outside the cell's box (beyond the cell's span or above
+      the tip line) gets the distance to the box, which bounds the depth from above, in place
+      of the exact distance; the bounds stay bounds, and the best value is taken from exact
+      distances only;
+    * inside a cell the pose is the cubic Hermite interpolant of the scan poses and their
+      derivatives (error ``h^4 max|f''''| / 384``: about 1e-11 mm on a cell of the default
+      scan).
     """
     from gearcad.core.rim import RimArcs, rim_arcs
 
@@ -249,26 +259,45 @@ def max_depth(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
     rim_r = rim_arcs(kin, profile, pose.phi, ahead=True)
     rim_l = rim_arcs(kin, profile, pose.phi, ahead=False)
     speed_o = np.hypot(pose.o2_t[0], pose.o2_t[1])
+    span_r, span_l = rim_r.end[:, 0], -rim_l.end[:, 0]
     best = np.empty(len(points))
     best_t = np.empty(len(points))
     for lo in range(0, len(points), chunk):
         pts = points[lo:lo + chunk]
         q = pose.to_tooth(pts)                                   # (n, cells, 2)
-        d = cell_signed_distance(profile, q[..., 0], q[..., 1], rim_r, rim_l)
-        rows = np.arange(len(pts))
-        k1 = np.argmax(d, axis=1)
-        b = d[rows, k1].copy()
-        bt = grid[k1].copy()
+        x, y = q[..., 0], q[..., 1]
         lever = np.hypot(pts[:, None, 0] - pose.o2[0], pts[:, None, 1] - pose.o2[1])
         L = np.abs(pose.psi_t) * lever + speed_o                 # (n, cells)
         Lc = np.maximum(L[:, 1:], L[:, :-1])
+        if fast:
+            # distance to the cell's box: beyond the span (|x1| > x_M) or above the tip line
+            gap_x = np.where(x >= 0, x - span_r, -x - span_l)
+            box = np.hypot(np.maximum(gap_x, 0.0), np.maximum(y - profile.y_tip, 0.0))
+            near = box <= 2.0 * Lc.max() * dt
+            near[~near.any(axis=1)] = True                       # no near pose: all exact
+            i_n, k_n = np.nonzero(near)
+            d = -box
+            d[i_n, k_n] = cell_signed_distance(profile, x[i_n, k_n][None, :],
+                                               y[i_n, k_n][None, :], rim_r.take(k_n),
+                                               rim_l.take(k_n))[0]
+            exact = np.where(near, d, -np.inf)
+        else:
+            d = exact = cell_signed_distance(profile, x, y, rim_r, rim_l)
+        # max(d_a, d_b), not their mean: the depth drops at once where the point leaves the
+        # cell's span, and the larger end bounds it through such a drop
         bound = np.maximum(d[:, 1:], d[:, :-1]) + Lc * dt / 2 * 1.05
+        rows = np.arange(len(pts))
+        k1 = np.argmax(exact, axis=1)
+        b = exact[rows, k1].copy()
+        bt = grid[k1].copy()
         i_pt, i_cell = np.nonzero(bound > b[:, None])
         if i_pt.size:
             avg = lambda r: RimArcs(*(0.5 * (getattr(r, f)[i_cell] + getattr(r, f)[i_cell + 1])  # noqa: E731
                                       for f in ("radius", "center_y", "joint", "end", "t_joint")))
+            cell_pose = _CellPoses(pose, i_cell, dt) if fast else None
             t_opt, d_opt = _golden_max(kin, profile, pts[i_pt], grid[i_cell], grid[i_cell + 1],
-                                       pose.phi[i_cell], avg(rim_r), avg(rim_l), iters)
+                                       pose.phi[i_cell], avg(rim_r), avg(rim_l), iters,
+                                       cell_pose)
             order = np.lexsort((d_opt, i_pt))
             last = np.r_[np.flatnonzero(np.diff(i_pt[order])), i_pt.size - 1]
             sel = order[last]
@@ -280,17 +309,47 @@ def max_depth(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
     return best, best_t
 
 
-def _golden_max(kin, profile, pts, a, b, f_a, rr, rl, iters: int = 30):
+class _CellPoses:
+    """The orientation ``psi`` and origin ``o2`` of the tooth inside scan cells ``k`` (from
+    ``grid[k]`` to ``grid[k + 1]``): cubic Hermite interpolants of the scan poses and their
+    derivatives."""
+
+    def __init__(self, pose, k, dt):
+        self.a = pose.t[k]
+        self.h = dt
+        self.psi = (pose.psi[k], pose.psi_t[k] * dt, pose.psi[k + 1], pose.psi_t[k + 1] * dt)
+        self.ox = (pose.o2[0, k], pose.o2_t[0, k] * dt, pose.o2[0, k + 1],
+                   pose.o2_t[0, k + 1] * dt)
+        self.oy = (pose.o2[1, k], pose.o2_t[1, k] * dt, pose.o2[1, k + 1],
+                   pose.o2_t[1, k + 1] * dt)
+
+    def __call__(self, t):
+        s = (t - self.a) / self.h
+        s2 = s * s
+        s3 = s2 * s
+        w = (2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s, -2 * s3 + 3 * s2, s3 - s2)
+
+        def f(c):
+            return w[0] * c[0] + w[1] * c[1] + w[2] * c[2] + w[3] * c[3]
+        return f(self.psi), f(self.ox), f(self.oy)
+
+
+def _golden_max(kin, profile, pts, a, b, f_a, rr, rl, iters: int = 30, cell_pose=None):
     """Vectorised golden-section search for the largest depth of point ``pts[i]`` for ``t`` in
     ``[a[i], b[i]]``, one scan cell (``f_a``: the undeformed position at ``a``, the anchor of
     the exact kinematics' integral; ``rr``, ``rl``: the rims across the cell, which move by
-    far less than a nanometre within it)."""
+    far less than a nanometre within it; ``cell_pose``: a :class:`_CellPoses` of the cells,
+    used instead of the kinematics)."""
     anchor = (np.asarray(a, float), np.asarray(f_a, float)) if kin.principle == "exact" else None
 
     def depth_at(t):
-        p = kin.pose(t, anchor=anchor)
-        c, s = np.cos(p.psi), np.sin(p.psi)
-        dx, dy = pts[:, 0] - p.o2[0], pts[:, 1] - p.o2[1]
+        if cell_pose is not None:
+            psi, ox, oy = cell_pose(t)
+        else:
+            p = kin.pose(t, anchor=anchor)
+            psi, ox, oy = p.psi, p.o2[0], p.o2[1]
+        c, s = np.cos(psi), np.sin(psi)
+        dx, dy = pts[:, 0] - ox, pts[:, 1] - oy
         x, y = dx * c - dy * s, dx * s + dy * c
         return cell_signed_distance(profile, x[None, :], y[None, :], rr, rl)[0]
 

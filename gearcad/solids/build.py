@@ -174,6 +174,14 @@ def write_assembly_step(parts: dict, tmp: Path) -> float:
     return time.perf_counter() - t
 
 
+def can_fork() -> bool:
+    """Whether work can be shared with forked processes on this platform."""
+    import multiprocessing
+    import sys
+
+    return "fork" in multiprocessing.get_all_start_methods() and sys.platform != "win32"
+
+
 def _timed(jobs: dict, names=None) -> dict:
     out = {}
     for n in (jobs if names is None else names):
@@ -276,7 +284,6 @@ def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
     parts already built share their exports (:func:`run_jobs`). The assembly is composed from
     the part files once both halves are done. The files are the same either way."""
     from gearcad.solids import export as E
-    from gearcad.solids.worker import can_fork
 
     say = progress or (lambda *_: None)
     formats = _formats(formats)

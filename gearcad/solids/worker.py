@@ -19,10 +19,6 @@ import sys
 import threading
 
 
-def can_fork() -> bool:
-    return "fork" in multiprocessing.get_all_start_methods() and sys.platform != "win32"
-
-
 class BuildWorker:
     """A build running beside the caller; :meth:`result` waits for it."""
 
@@ -141,6 +137,8 @@ def start_build(design, analysis, out_dir, formats, progress=print, **kwargs):
     ``result()`` (waits; the files written, or the build's error raised), ``close()`` and, for
     ``analysis=None`` (the worker loads the CAD kernel and waits), ``send_analysis(a)``.
     ``kwargs`` go to ``build_all`` (``stl_tolerance``)."""
+    from gearcad.solids.build import can_fork
+
     if not can_fork():
         job = _InCaller(design, out_dir, formats, progress, kwargs)
         if analysis is not None:
