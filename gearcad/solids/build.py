@@ -235,6 +235,17 @@ def run_jobs(jobs: dict, parallel: bool = True) -> dict:
     return out
 
 
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+def _send_error(conn, exc: BaseException) -> None:
+    """A forked child's failure for its parent: the project's own errors as they are, any
+    other as its first line (the parent words it as its own)."""
+    conn.send(("error", exc if isinstance(exc, (BuildError, DesignError)) else _first_line(exc)))
+
+
 def _child_jobs(conn, jobs, names):
     from gearcad.solids.kernel import no_threads
 
@@ -242,8 +253,7 @@ def _child_jobs(conn, jobs, names):
     try:
         conn.send(("ok", _timed(jobs, names)))
     except BaseException as exc:  # noqa: BLE001 - raised again in the parent
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        conn.send(("error", exc if isinstance(exc, (BuildError, DesignError)) else msg))
+        _send_error(conn, exc)
     finally:
         conn.close()
 
@@ -338,8 +348,7 @@ def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
     except (DesignError, BuildError):
         raise
     except Exception as exc:  # kernel/IO failure while exporting: one line, no traceback
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise BuildError(f"{design.name}: export failed ({msg})") from None
+        raise BuildError(f"{design.name}: export failed ({_first_line(exc)})") from None
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     say(f"wrote {len(written)} files to {out_dir} in {time.perf_counter() - t0:.2f} s")
@@ -407,7 +416,6 @@ def _child_parts(conn, analysis, dims, formats, tmp, fine, coarse):
         conn.send(("ok", (lines, seconds, solid_records(parts), outline_checks(parts),
                           t_parts)))
     except BaseException as exc:  # noqa: BLE001 - raised again in the parent
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        conn.send(("error", exc if isinstance(exc, (BuildError, DesignError)) else msg))
+        _send_error(conn, exc)
     finally:
         conn.close()
