@@ -234,7 +234,8 @@ def stage_table(design, analysis, repeat: int, reference_3d: bool) -> list[tuple
 
 def step_table(parts, old_parts, analysis) -> list[dict]:
     from gearcad.solids import export as E
-    from gearcad.solids.build import ASSEMBLY_PARTS, solid_volume
+    from gearcad.solids.build import solid_volume
+    from gearcad.solids.dims import PART_NAMES
     from gearcad.solids.step_assembly import write_assembly
 
     out = []
@@ -247,7 +248,7 @@ def step_table(parts, old_parts, analysis) -> list[dict]:
                 shape = E.assembly(pp) if name == "assembly" else pp[name]
                 t = time.perf_counter()
                 if name == "assembly" and tag == "now":      # composed from the part files
-                    write_assembly([tmp / f"now_{n}.step" for n in ASSEMBLY_PARTS], path,
+                    write_assembly([tmp / f"now_{n}.step" for n in PART_NAMES], path,
                                    E.ASSEMBLY_NAME)
                 else:
                     E.export_step(shape, path, pcurves=pc and name != "assembly")

@@ -13,6 +13,13 @@ import pytest
 pytest.importorskip("build123d")
 
 
+def _fresh_python(code: str):
+    """``code`` run in a fresh interpreter; it must succeed."""
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    return r
+
+
 def test_build123d_loads_without_scikit_learn_and_its_dbscan_still_works():
     code = ("import sys, gearcad.solids.parts\n"
             "assert 'build123d' in sys.modules and 'sklearn' not in sys.modules\n"
@@ -22,8 +29,7 @@ def test_build123d_loads_without_scikit_learn_and_its_dbscan_still_works():
             "assert isinstance(d, DBSCAN)\n"
             "import numpy as np\n"
             "print(d.fit(np.array([[0.0], [0.1], [5.0]])).labels_.tolist())\n")
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 0, r.stderr[-2000:]
+    r = _fresh_python(code)
     assert r.stdout.strip() == "[0, 0, 1]"
 
 
@@ -103,3 +109,20 @@ def test_parts_built_in_two_processes_give_the_same_files(tmp_path):
             assert _step_text(x) == _step_text(y), n
         elif n.endswith(".stl"):
             assert x == y, n
+
+
+def test_a_fork_keeps_off_the_thread_pool_only_when_the_kernel_was_loaded():
+    """OCCT's pool threads do not survive a fork: a child of a process with the kernel loaded
+    must not use the pool (it would wait for ever); a child forked before keeps it."""
+    code = ("import multiprocessing as mp\n"
+            "from gearcad.solids.imports import pool_allowed\n"
+            "def report(q): q.put(pool_allowed())\n"
+            "def child():\n"
+            "    q = mp.get_context('fork').SimpleQueue()\n"
+            "    p = mp.get_context('fork').Process(target=report, args=(q,)); p.start(); p.join()\n"
+            "    return q.get()\n"
+            "before = child()\n"
+            "import gearcad.solids.kernel\n"
+            "print(before, child(), pool_allowed())\n")
+    r = _fresh_python(code)
+    assert r.stdout.split() == ["True", "False", "True"]

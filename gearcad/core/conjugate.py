@@ -235,9 +235,9 @@ def max_depth(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
     gives it at the cell ends; between two of them it cannot exceed the larger end value by
     more than ``L dt / 2``, with ``L`` a bound on the speed of the point relative to the tooth
     frame (``|psi_t| |p - o2| + |o2_t|``) and ``dt`` the cell. Every cell whose bound exceeds
-    the best scanned value is refined by a golden-section search. Returns ``(depth, t_at_max)``: the largest depth, mm
-    (the true Euclidean maximum, to the tolerance of the search, for covers of any depth), and
-    the motion parameter where it occurs. ``iters`` golden-section steps shrink a cell of the
+    the best scanned value is refined by a golden-section search. Returns ``(depth,
+    t_at_max)``: the largest depth, mm (the true Euclidean maximum, to the tolerance of the
+    search, for covers of any depth), and the motion parameter where it occurs. ``iters`` golden-section steps shrink a cell of the
     default scan to 3e-7 rad, where the depth changes by less than 0.3 nm.
 
     ``fast`` (the default) takes two shortcuts that change no result beyond rounding

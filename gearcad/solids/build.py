@@ -13,11 +13,13 @@ import os
 import shutil
 import time
 import tomllib
+from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
 
 from gearcad.core.outputs import new_file_mode, temp_dir, write_json
 from gearcad.core.errors import BuildError, DesignError
+from gearcad.solids.dims import PART_NAMES
 
 FORMATS = ("step", "stl", "dxf")
 
@@ -93,7 +95,7 @@ def design_record(design, analysis, dims, solids, checks, files, stl_tol, timing
     if design.source and Path(design.source).is_file():
         template = tomllib.loads(Path(design.source).read_text(encoding="utf-8"))
     cs = analysis.cs
-    solids = {n: solids[n] for n in ("flexspline", "circular_spline", "wave_generator")}
+    solids = {n: solids[n] for n in PART_NAMES}
     return {
         "name": design.name,
         "units": {"length": "mm", "angle": "rad (keys ending _deg: degrees)"},
@@ -121,8 +123,8 @@ def design_record(design, analysis, dims, solids, checks, files, stl_tol, timing
 
 
 #: rough cost of each export on the reference (s), to share the exports between two processes
-_COST = {"flexspline.stl": 2.5, "circular_spline.stl": 1.7, "flexspline.step": 0.45, "circular_spline.step": 0.45, "wave_generator.step": 0.45,
-         "profiles.dxf": 0.4}
+_COST = {"flexspline.stl": 2.5, "circular_spline.stl": 1.7, "flexspline.step": 0.45,
+         "circular_spline.step": 0.45, "wave_generator.step": 0.45, "profiles.dxf": 0.4}
 
 
 def export_jobs(formats, parts, dims, analysis, tmp: Path, fine: float, coarse: float) -> dict:
@@ -131,7 +133,7 @@ def export_jobs(formats, parts, dims, analysis, tmp: Path, fine: float, coarse: 
 
     jobs = {}
     if "step" in formats:
-        for name in ("flexspline", "circular_spline", "wave_generator"):
+        for name in PART_NAMES:
             if name in parts:
                 jobs[f"{name}.step"] = (lambda n=name: E.export_step(parts[n], tmp / f"{n}.step"))
     if "stl" in formats:
@@ -155,9 +157,6 @@ def export_jobs(formats, parts, dims, analysis, tmp: Path, fine: float, coarse: 
     return jobs
 
 
-ASSEMBLY_PARTS = ("flexspline", "circular_spline", "wave_generator")
-
-
 def write_assembly_step(parts: dict, tmp: Path) -> float:
     """``assembly.step`` composed from the part files already in ``tmp``
     (:mod:`gearcad.solids.step_assembly`), or through the STEP translator where a part file is
@@ -167,7 +166,7 @@ def write_assembly_step(parts: dict, tmp: Path) -> float:
 
     t = time.perf_counter()
     try:
-        write_assembly([tmp / f"{n}.step" for n in ASSEMBLY_PARTS], tmp / "assembly.step",
+        write_assembly([tmp / f"{n}.step" for n in PART_NAMES], tmp / "assembly.step",
                        E.ASSEMBLY_NAME)
     except LayoutError:
         E.export_step(E.assembly(parts), tmp / "assembly.step")
@@ -195,14 +194,12 @@ def run_jobs(jobs: dict, parallel: bool = True) -> dict:
     """Run the export jobs; returns {file name: seconds} (and ``_wall``). With ``parallel``
     the jobs are shared by their rough cost between this process and a forked child (the
     parts are inherited, nothing is copied back but the timings): the STEP writer and the
-    mesher are single-threaded, so the two halves run on the two cores. The child uses
-    no OCCT thread pool (threads do not survive a fork). An error in either half is
-    raised here; the files are all in the caller's temporary folder."""
-    import multiprocessing
-
+    mesher are single-threaded, so the two halves run on the two cores (:func:`forked`; the
+    child keeps off OCCT's thread pool, see :mod:`gearcad.solids.imports`). An error in either
+    half is raised here; the files are all in the caller's temporary folder."""
     t0 = time.perf_counter()
     names = list(jobs)
-    if not parallel or len(names) < 2 or "fork" not in multiprocessing.get_all_start_methods():
+    if not parallel or len(names) < 2 or not can_fork():
         out = _timed(jobs, names)
         out["_wall"] = time.perf_counter() - t0
         return out
@@ -213,26 +210,46 @@ def run_jobs(jobs: dict, parallel: bool = True) -> dict:
         load[k] += _COST.get(n, 0.2)
     mine.sort(key=names.index)
     theirs.sort(key=names.index)
-    ctx = multiprocessing.get_context("fork")
-    recv, send = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child_jobs, args=(send, jobs, theirs), daemon=True)
-    proc.start()
-    send.close()
-    try:
+    with forked(_child_jobs, jobs, theirs) as theirs_done:
         out = _timed(jobs, mine)
-        try:
-            kind, payload = recv.recv()
-        except EOFError:
-            kind, payload = "error", f"the export worker ended (exit code {proc.exitcode})"
-    finally:
-        proc.join()
-        recv.close()
-    if kind == "error":
-        # a kernel or IO failure arrives as its message: build_all words it as its own
-        raise RuntimeError(payload) if isinstance(payload, str) else payload
+        payload = theirs_done()
     out.update(payload)
     out["_wall"] = time.perf_counter() - t0
     return out
+
+
+@contextmanager
+def forked(target, *args):
+    """Run ``target(conn, *args)`` in a forked child (a daemon: it starts no process of its
+    own) while the block runs; yields a function that waits for the child's payload, or raises
+    its error (its own DesignError or BuildError, any other as its first line). The child is
+    stopped if the block fails, and always joined."""
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=target, args=(send, *args), daemon=True)
+    proc.start()
+    send.close()
+
+    def result():
+        try:
+            kind, payload = recv.recv()
+        except EOFError:
+            kind, payload = "error", f"the forked half ended (exit code {proc.exitcode})"
+        if kind == "error":
+            # a kernel or IO failure arrives as its message: build_all words it as its own
+            raise RuntimeError(payload) if isinstance(payload, str) else payload
+        return payload
+
+    try:
+        yield result
+    except BaseException:
+        proc.terminate()
+        raise
+    finally:
+        proc.join()
+        recv.close()
 
 
 def _first_line(exc: BaseException) -> str:
@@ -247,9 +264,6 @@ def _send_error(conn, exc: BaseException) -> None:
 
 
 def _child_jobs(conn, jobs, names):
-    from gearcad.solids.kernel import no_threads
-
-    no_threads()
     try:
         conn.send(("ok", _timed(jobs, names)))
     except BaseException as exc:  # noqa: BLE001 - raised again in the parent
@@ -364,34 +378,14 @@ def split_build(analysis, dims, formats, tmp: Path, fine: float, coarse: float, 
     circular spline and the wave generator in a forked child, which sends back its timings,
     what design.json says of its parts and its progress lines. Returns (the parts built here,
     the solid records of all three, the outline checks, {file: seconds}, solids seconds)."""
-    import multiprocessing
-
     from gearcad.solids.parts import build_parts
 
-    ctx = multiprocessing.get_context("fork")
-    recv, send = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child_parts, daemon=True,
-                       args=(send, analysis, dims, formats, tmp, fine, coarse))
     t0 = time.perf_counter()
-    proc.start()
-    send.close()
-    try:
+    with forked(_child_parts, analysis, dims, formats, tmp, fine, coarse) as theirs_done:
         mine = build_parts(analysis, dims, say, names=("flexspline",))
         t_mine = time.perf_counter() - t0
-        seconds = _timed(export_jobs(formats, mine, dims, analysis, tmp, fine, coarse),
-                         None)
-        try:
-            kind, payload = recv.recv()
-        except EOFError:
-            kind, payload = "error", f"the build worker ended (exit code {proc.exitcode})"
-    except BaseException:
-        proc.terminate()
-        raise
-    finally:
-        proc.join()
-        recv.close()
-    if kind == "error":
-        raise RuntimeError(payload) if isinstance(payload, str) else payload
+        seconds = _timed(export_jobs(formats, mine, dims, analysis, tmp, fine, coarse))
+        payload = theirs_done()
     lines, theirs, solids, checks, t_theirs = payload
     for line in lines:
         say(line)
@@ -403,16 +397,14 @@ def split_build(analysis, dims, formats, tmp: Path, fine: float, coarse: float, 
 
 
 def _child_parts(conn, analysis, dims, formats, tmp, fine, coarse):
-    from gearcad.solids.kernel import no_threads
     from gearcad.solids.parts import build_parts
 
-    no_threads()
     try:
         lines = []
         t = time.perf_counter()
         parts = build_parts(analysis, dims, lines.append, names=FORKED_PARTS)
         t_parts = time.perf_counter() - t
-        seconds = _timed(export_jobs(formats, parts, dims, analysis, tmp, fine, coarse), None)
+        seconds = _timed(export_jobs(formats, parts, dims, analysis, tmp, fine, coarse))
         conn.send(("ok", (lines, seconds, solid_records(parts), outline_checks(parts),
                           t_parts)))
     except BaseException as exc:  # noqa: BLE001 - raised again in the parent

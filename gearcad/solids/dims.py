@@ -76,6 +76,10 @@ class WaveGeneratorDims:
     cam_max_radius: float
 
 
+#: the three parts, in the order of the assembly and of every per-part file and record
+PART_NAMES = ("flexspline", "circular_spline", "wave_generator")
+
+
 @dataclass(frozen=True)
 class PartDims:
     flexspline: FlexsplineDims

@@ -58,7 +58,9 @@ def assembly(parts: dict):
 
     from build123d import Compound
 
-    kids = [copy.copy(parts[n]) for n in ("flexspline", "circular_spline", "wave_generator")]
+    from gearcad.solids.dims import PART_NAMES
+
+    kids = [copy.copy(parts[n]) for n in PART_NAMES]
     return Compound(children=kids, label=ASSEMBLY_NAME)
 
 
@@ -126,14 +128,14 @@ def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
     from OCP.Message import Message_ProgressRange
     from OCP.TopoDS import TopoDS_Compound
 
-    from gearcad.solids import kernel as K
+    from gearcad.solids.imports import pool_allowed
 
     def params(deflection, algo, interior=True):
         p = IMeshTools_Parameters()
         p.Deflection = deflection
         p.Angle = angular
         p.Relative = False
-        p.InParallel = K.threads_allowed()    # faces meshed on all cores
+        p.InParallel = pool_allowed()    # faces meshed on all cores
         p.MeshAlgo = algo
         p.InternalVerticesMode = interior
         p.ControlSurfaceDeflection = interior

@@ -1,5 +1,12 @@
-"""Loading the CAD kernel without what gearcad never calls.
+"""How a process loads the CAD kernel, and when it may use OCCT's thread pool.
 
+**The thread pool after a fork.** A process forked from one that had OCCT loaded inherits its
+thread pool without the threads (a fork copies only the calling thread): a parallel validity
+check or mesher there waits for ever. An at-fork hook, registered when ``gearcad.solids`` is
+imported, keeps every such child off the pool (:func:`pool_allowed`); a child forked before
+the kernel was loaded (the solids worker of the main job) loads its own and keeps the pool.
+
+**Start-up.**
 At start-up build123d imports scikit-learn for one function, ``detect_primitives`` (primitive
 shapes recovered from an STL mesh), which gearcad does not use. That import is about a fifth of
 build123d's (0.4 s of 2 s on a 2-core machine; measure it with
@@ -15,8 +22,25 @@ from __future__ import annotations
 
 import importlib.abc
 import importlib.machinery
+import os
 import sys
 import types
+
+_POOL = {"allowed": True}
+
+
+def pool_allowed() -> bool:
+    """Whether the kernel may use OCCT's thread pool in this process (module docstring)."""
+    return _POOL["allowed"]
+
+
+def _after_fork_in_child() -> None:
+    if "OCP" in sys.modules:
+        _POOL["allowed"] = False
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork_in_child)
 
 _DEFERRED = "sklearn.cluster"
 

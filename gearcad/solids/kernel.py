@@ -38,6 +38,7 @@ except ModuleNotFoundError:  # OCP 7.9 (the CadQuery 2.8 environment)
 
 from gearcad.core.errors import BuildError
 from gearcad.core.geometry2d import Arc, Line
+from gearcad.solids.imports import pool_allowed
 from gearcad.solids.outline import Piece, Spline2D
 
 _Z = gp_Dir(0, 0, 1)
@@ -241,23 +242,8 @@ def volume(shape: TopoDS_Shape) -> float:
     return props.Mass()
 
 
-_THREADS = [True]
-
-
-def threads_allowed() -> bool:
-    """Whether the kernel may use OCCT's thread pool (the validity check, the mesher)."""
-    return _THREADS[0]
-
-
-def no_threads() -> None:
-    """Keep the kernel off OCCT's thread pool in this process: call it in a process forked
-    from one that had the kernel loaded, whose pool threads did not survive the fork (a task
-    waiting on them would wait for ever)."""
-    _THREADS[0] = False
-
-
 def check_valid(shape, what: str):
-    if not BRepCheck_Analyzer(shape, True, threads_allowed()).IsValid():
+    if not BRepCheck_Analyzer(shape, True, pool_allowed()).IsValid():
         raise BuildError(f"{what}: the solid fails the kernel's validity check (is_valid)")
     v = volume(shape)
     if not v > 0:

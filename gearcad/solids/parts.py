@@ -24,6 +24,7 @@ import numpy as np
 from build123d import BaseLineObject, BasePartObject, BaseSketchObject, Color, Face, Solid, Wire
 
 from gearcad.solids import kernel as K
+from gearcad.solids.dims import PART_NAMES
 from gearcad.solids.outline import (biarc_outline, check_outline, cs_outline, cs_space_pieces, fs_kink_tol,
                       fs_outline, fs_tooth_pieces, offset_curve, signed_area)
 
@@ -322,9 +323,6 @@ class WaveGeneratorBearing(BasePartObject):
         super().__init__(Solid(solid))
         self.label = "wave_generator_bearing"
         self.color = COLORS["bearing"]
-
-
-PART_NAMES = ("flexspline", "circular_spline", "wave_generator")
 
 
 def build_parts(analysis, dims, progress=None, names=PART_NAMES):

@@ -101,18 +101,13 @@ def _stop(signum, frame):
     raise KeyboardInterrupt   # the build removes its temporary folder on the way out
 
 
-def _child(conn, design, analysis, out_dir, formats, kwargs, kernel_inherited):
+def _child(conn, design, analysis, out_dir, formats, kwargs):
     import signal
 
     from gearcad.core.errors import BuildError, DesignError
 
     signal.signal(signal.SIGTERM, _stop)
     try:
-        if kernel_inherited:
-            # the caller had the kernel loaded: its thread pool did not survive the fork
-            from gearcad.solids.kernel import no_threads
-
-            no_threads()
         from gearcad.solids.build import build_all, load_kernel
 
         if analysis is None:
@@ -126,8 +121,9 @@ def _child(conn, design, analysis, out_dir, formats, kwargs, kernel_inherited):
     except (DesignError, BuildError) as exc:
         conn.send(("error", exc))
     except BaseException as exc:  # noqa: BLE001 - reported to the caller as one line
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        conn.send(("error", BuildError(f"{design.name}: the solids failed ({msg})")))
+        from gearcad.solids.build import _first_line
+
+        conn.send(("error", BuildError(f"{design.name}: the solids failed ({_first_line(exc)})")))
     finally:
         conn.close()
 
@@ -150,7 +146,7 @@ def start_build(design, analysis, out_dir, formats, progress=print, **kwargs):
         stream.flush()
     # not a daemon: the build shares its exports with a child of its own
     proc = ctx.Process(target=_child, args=(child, design, analysis, os.fspath(out_dir), formats,
-                                            kwargs, "OCP" in sys.modules))
+                                            kwargs))
     proc.start()
     child.close()
     return BuildWorker(proc, parent, progress)
