@@ -22,7 +22,7 @@ import numpy as np
 from gearcad.core.analysis import analyze
 from gearcad.checks.clearance import ClearanceEngine, cs_window, fs_right_side, sweep, tooth_phi, \
     wg_angles
-from gearcad.core.design import load_design
+from gearcad.files.templates import load_design
 from gearcad.core.geometry2d import chain_points
 from gearcad.core.kinematics import make_kinematics
 

@@ -21,7 +21,7 @@ from scipy.optimize import brentq
 
 from gearcad.core.analysis import analyze
 from gearcad.core.conjugate import DEFAULT_SCAN, _scan_grid, solve_roots
-from gearcad.core.design import load_design
+from gearcad.files.templates import load_design
 from gearcad.core.kinematics import make_kinematics
 from gearcad.core.meshing_equation import envelope_equation
 from gearcad.core.profile import ToothProfile

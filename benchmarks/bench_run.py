@@ -50,7 +50,7 @@ COLD = """
 import json, sys, time
 t0 = time.perf_counter()
 from gearcad.core.analysis import analyze
-from gearcad.core.design import load_design
+from gearcad.files.templates import load_design
 t1 = time.perf_counter()
 d = load_design(sys.argv[1])
 t2 = time.perf_counter()
@@ -394,7 +394,7 @@ def main(argv=None) -> int:
     repeat = 1 if args.quick else args.repeat
 
     from gearcad.core.analysis import analyze
-    from gearcad.core.design import load_design
+    from gearcad.files.templates import load_design
 
     design = load_design(REFERENCE)
     analysis = analyze(design)

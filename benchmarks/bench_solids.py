@@ -44,7 +44,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from gearcad.core.analysis import analyze
-    from gearcad.core.design import load_design
+    from gearcad.files.templates import load_design
     from gearcad.solids.build import build_all
     from gearcad.solids.dims import part_dims
     from gearcad.solids.parts import CircularSpline, FlexsplineRim

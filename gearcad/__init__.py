@@ -4,7 +4,7 @@ The Python API (see :mod:`gearcad.api`)::
 
     import gearcad
 
-    design = gearcad.Design.from_toml("templates/hd20-i80-reference.toml")
+    design = gearcad.load_design("templates/hd20-i80-reference.toml")
     analysis = gearcad.analyze(design)        # the exact conjugate CS tooth
     result = gearcad.check(analysis)          # result.verdict, result.min_clearance
     parts = gearcad.build(analysis)           # build123d solids (gearcad[cad])
@@ -17,7 +17,8 @@ from __future__ import annotations
 
 from gearcad.api import (Analysis, CheckResult, PartModel, Parts, analyze, build, check,
                          run)
-from gearcad.core.design import Design, ToothParams, load_design
+from gearcad.core.design import Design, ToothParams
+from gearcad.files.templates import load_design
 from gearcad.core.errors import BuildError, DesignError, GearcadError, SolveError
 
 __all__ = ["Analysis", "BuildError", "CheckResult", "Design", "DesignError", "GearcadError",

@@ -2,7 +2,7 @@
 
     import gearcad
 
-    design = gearcad.Design.from_toml("templates/hd20-i80-reference.toml")
+    design = gearcad.load_design("templates/hd20-i80-reference.toml")
     variant = design.replace(name="hd20-i80-k11", kappa=1.1)
     analysis = gearcad.analyze(variant)                  # numpy and scipy only
     result = gearcad.check(analysis)                     # frozen CheckResult
@@ -53,7 +53,7 @@ class PartModel:
 
     def export_step(self, path) -> Path:
         """STEP AP214 with names and colours, written atomically."""
-        from gearcad.core.outputs import checked_output
+        from gearcad.files.outputs import checked_output
         from gearcad.solids.export import export_step
 
         return export_step(self.shape, checked_output(path))
@@ -61,7 +61,7 @@ class PartModel:
     def export_stl(self, path, tolerance: float | None = None) -> Path:
         """Binary STL, watertight, written atomically; ``tolerance`` is the chord error in mm
         (default 1e-3)."""
-        from gearcad.core.outputs import checked_output
+        from gearcad.files.outputs import checked_output
         from gearcad.solids.export import STL_BODY_TOLERANCE, export_stl
 
         tol = STL_BODY_TOLERANCE if tolerance is None else float(tolerance)
@@ -162,7 +162,7 @@ class CheckResult:
         return 0 if self.meshes else 3
 
     def to_json(self) -> str:
-        from gearcad.core.outputs import json_default
+        from gearcad.files.outputs import json_default
 
         return json.dumps(self.report, indent=2, default=json_default)
 
@@ -218,7 +218,7 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
     record and runs the checks; the check report is drawn meanwhile and moved into place only
     once the solids are complete, so a failing build leaves the same files behind as in the sequential
     order (``parallel=False``), and the files are the same either way."""
-    from gearcad.core import outputs
+    from gearcad.files import outputs
     from gearcad.engineering.analysis_report import analysis_record, summary
     from gearcad.engineering.contact import contact_quantities
     from gearcad.core.analysis import theory_agreement

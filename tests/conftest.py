@@ -22,7 +22,7 @@ def reference_path() -> Path:
 
 @pytest.fixture(scope="session")
 def reference_design():
-    from gearcad.core.design import load_design
+    from gearcad.files.templates import load_design
 
     return load_design(REFERENCE)
 

@@ -21,7 +21,7 @@ M_REF = 0.3175
 
 
 def _base() -> dict:
-    from gearcad.core.design import read_toml
+    from gearcad.files.templates import read_toml
 
     return read_toml(REFERENCE)
 

@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_design_round_trip(reference_path):
-    d = gearcad.Design.from_toml(reference_path)
+    d = gearcad.load_design(reference_path)
     back = gearcad.Design.from_dict(d.to_dict())
     assert back == d
     assert back.to_dict() == d.to_dict()

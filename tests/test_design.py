@@ -7,7 +7,8 @@ import tomllib
 
 import pytest
 
-from gearcad.core.design import design_from_dict, load_design
+from gearcad.core.design import design_from_dict
+from gearcad.files.templates import load_design
 from gearcad.core.errors import DesignError
 
 

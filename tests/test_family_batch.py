@@ -93,7 +93,7 @@ def test_sweep_family_reports_the_invalid_member(pool_run):
 
 
 def test_member_templates_rerun_alone(pool_run):
-    from gearcad.core.design import load_design
+    from gearcad.files.templates import load_design
     from gearcad.family.members import load_family
 
     fam, root, _ = pool_run

@@ -11,8 +11,9 @@ import struct
 import pytest
 
 from gearcad.cli import main
-from gearcad.core import outputs
-from gearcad.core.design import check_name, load_design, read_toml
+from gearcad.files import outputs
+from gearcad.core.design import check_name
+from gearcad.files.templates import load_design, read_toml
 from gearcad.core.errors import DesignError
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from gearcad.core import outputs
+from gearcad.files import outputs
 
 NAME = "hd20-i80-reference"
 pytest.importorskip("build123d")
@@ -144,7 +144,7 @@ def test_the_lock_refuses_a_second_writer_and_dies_with_its_holder(tmp_path):
     root = tmp_path / "out"
     with outputs.design_output(root, "d") as folder:
         (folder / "a.txt").write_text("a")
-        code = ("import sys; from gearcad.core import outputs\n"
+        code = ("import sys; from gearcad.files import outputs\n"
                 "try:\n"
                 "    with outputs.design_output(sys.argv[1], 'd'): pass\n"
                 "except Exception as e: print(e); sys.exit(2)\n")

@@ -1,6 +1,7 @@
 """The package's layers: imports run one way, down, with no circle, and the core stays pure.
 
-Layers, top to bottom: cli -> family -> api -> checks -> solids, engineering -> pictures -> core.
+Layers, top to bottom: cli -> family -> api -> checks -> solids, engineering -> pictures -> files
+-> core.
 Every import of a gearcad module is counted, also those inside functions (lazy imports).
 """
 
@@ -16,8 +17,8 @@ import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "gearcad"
 
-RANK = {"core": 0, "pictures": 1, "engineering": 2, "solids": 2, "checks": 3, "api": 4,
-        "family": 5, "cli": 6, "__init__": 7, "__main__": 7}
+RANK = {"core": 0, "files": 1, "pictures": 2, "engineering": 3, "solids": 3, "checks": 4,
+        "api": 5, "family": 6, "cli": 7, "__init__": 8, "__main__": 8}
 HEAVY = ("build123d", "OCP", "trimesh", "fcl", "matplotlib", "cadquery", "ezdxf", "shapely",
          "manifold3d", "dask", "distributed")
 
@@ -50,7 +51,7 @@ def imports_of(path: Path) -> set[str]:
             else:
                 mod = node.module or ""
             out.add(mod)
-            for a in node.names:       # from gearcad.core import outputs
+            for a in node.names:       # from gearcad.files import outputs
                 out.add(f"{mod}.{a.name}")
     return out
 
@@ -122,6 +123,27 @@ def test_core_imports_only_numpy_scipy_and_the_standard_library():
     assert not bad, "\n".join(bad)
 
 
+#: the standard library's files-and-processes modules: the core computes and touches no file
+FILES_AND_PROCESSES = {"os", "pathlib", "shutil", "signal", "subprocess", "tempfile", "fcntl",
+                       "multiprocessing", "tomllib", "io", "glob", "threading", "socket"}
+
+
+def test_core_touches_no_file_and_no_process():
+    bad = []
+    for mod, path in modules().items():
+        if layer(mod) != "core":
+            continue
+        for imp in imports_of(path):
+            if imp.split(".")[0] in FILES_AND_PROCESSES:
+                bad.append(f"{mod} imports {imp}")
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) \
+                    and node.func.id == "open":
+                bad.append(f"{mod} calls open() at line {node.lineno}")
+    assert not bad, "\n".join(bad)
+
+
 def test_cli_holds_one_module_per_command():
     from gearcad.cli import COMMANDS
 
@@ -142,7 +164,7 @@ def test_core_module_loads_no_heavy_library(mod):
 
 
 def test_api_analysis_and_check_load_no_heavy_library(reference_path):
-    code = (f"import gearcad\nd = gearcad.Design.from_toml({str(reference_path)!r})\n"
+    code = (f"import gearcad\nd = gearcad.load_design({str(reference_path)!r})\n"
             "a = gearcad.analyze(d, samples=201)\n"
             "r = gearcad.check(a, angles=5, coning=False)\nassert r.verdict")
     assert _loaded_after(code) == []

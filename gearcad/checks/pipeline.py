@@ -297,7 +297,7 @@ def write_report(ctx: CheckContext, report: dict, out_dir,
     it raises, nothing is written (the main job waits there for its solids)."""
     from gearcad.checks import report as rep
     from gearcad.checks.clearance import cs_window
-    from gearcad.core import outputs
+    from gearcad.files import outputs
     from gearcad.core.geometry2d import chain_points
 
     ctx.say("  check: plots and report ...")

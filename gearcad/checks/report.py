@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gearcad.core import outputs
+from gearcad.files import outputs
 
 UM = 1e3  # mm -> µm
 MU = "\u00b5m"

@@ -7,7 +7,7 @@ trimesh, matplotlib) are imported only by the command that needs them.
 Exit status: 0 success, 2 bad input or a failed solve or build (one line on stderr naming the
 key, flag or file), 3 the checked set interferes (``check``, ``run``), 130 interrupted
 (SIGINT, Ctrl-C), 143 terminated (SIGTERM). An interrupted or terminated command leaves its
-output root as it was (:mod:`gearcad.core.outputs`).
+output root as it was (:mod:`gearcad.files.outputs`).
 """
 
 from __future__ import annotations

@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 
 from gearcad.cli import count
-from gearcad.core import outputs
+from gearcad.files import outputs
 from gearcad.core.analysis import analyze, theory_agreement
-from gearcad.core.design import load_design
+from gearcad.files.templates import load_design
 from gearcad.engineering.analysis_report import analysis_record, summary
 from gearcad.engineering.contact import contact_quantities
 

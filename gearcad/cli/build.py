@@ -7,9 +7,9 @@ import time
 from dataclasses import replace
 
 from gearcad.cli import count, positive
-from gearcad.core import outputs
+from gearcad.files import outputs
 from gearcad.core.analysis import analyze
-from gearcad.core.design import load_design
+from gearcad.files.templates import load_design
 from gearcad.solids.build import _formats, build_all
 from gearcad.solids.worker import start_build
 

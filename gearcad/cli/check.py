@@ -10,8 +10,8 @@ import argparse
 
 from gearcad.checks.pipeline import check_all, exit_status, verdict_lines
 from gearcad.cli import count, number, positive
-from gearcad.core import outputs
-from gearcad.core.design import load_design
+from gearcad.files import outputs
+from gearcad.files.templates import load_design
 from gearcad.core.errors import DesignError
 
 

@@ -19,8 +19,8 @@ from gearcad.api import STEPS, exit_status
 from gearcad.api import run as run_job
 from gearcad.cli import add_pipeline_arguments
 from gearcad.cli.check import EXIT_NOTE
-from gearcad.core import outputs
-from gearcad.core.design import load_design
+from gearcad.files import outputs
+from gearcad.files.templates import load_design
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

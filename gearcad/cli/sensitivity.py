@@ -6,8 +6,8 @@ from __future__ import annotations
 import argparse
 
 from gearcad.cli import count
-from gearcad.core import outputs
-from gearcad.core.design import load_design
+from gearcad.files import outputs
+from gearcad.files.templates import load_design
 from gearcad.engineering.sensitivity import sensitivity
 from gearcad.engineering.sensitivity_report import plot, table
 

@@ -15,3 +15,10 @@ class SolveError(GearcadError, RuntimeError):
 
 class BuildError(GearcadError, RuntimeError):
     """A solid could not be built or failed validation; names the part and the key."""
+
+
+def one_line(exc: BaseException, limit: int = 200) -> str:
+    """An exception's message on one line (whitespace folded, at most ``limit`` characters);
+    its type name when it has no message."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= limit else text[:limit - 3] + "..."

@@ -277,7 +277,7 @@ def write_member_files(files: dict[str, bytes], out_root: Path, name: str) -> No
     not at all, like the folder of a local run."""
     if not files:
         return
-    from gearcad.core import outputs
+    from gearcad.files import outputs
 
     with outputs.design_output(out_root, name, keep_existing=False) as member_dir:
         root = Path(member_dir).resolve()

@@ -17,7 +17,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from gearcad.core import outputs as atomic
+from gearcad.files import outputs as atomic
 from gearcad.family.sweep import clean_number, key_unit
 
 COMPLETED = ("OK", "WARNINGS", "INTERFERENCE")

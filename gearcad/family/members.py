@@ -32,7 +32,8 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from gearcad.core.design import Design, check_name, design_from_dict, read_toml
+from gearcad.core.design import Design, check_name, design_from_dict
+from gearcad.files.templates import read_toml
 from gearcad.core.errors import DesignError
 from gearcad.family.sweep import (HELPER_KEYS, NOMINAL_NOTE, apply_size_helper, clean_template,
                                   expand_sweep)

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import tomli_w
 
-from gearcad.core import outputs as atomic
+from gearcad.files import outputs as atomic
 from gearcad.core.errors import DesignError
 from gearcad.family.executors import DaskCluster, ProcessPool, code_digest
 from gearcad.family.manifest import (COMPLETED, counts_text, member_row, plot_family,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from gearcad.core.outputs import atomic_path
+from gearcad.files.outputs import atomic_path
 
 
 def save_figure(fig, path: str | Path, dpi: int = 120) -> Path:

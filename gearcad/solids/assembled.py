@@ -255,7 +255,7 @@ def write_meshing(asm: MeshingAssembly, out_dir) -> dict:
 
     from build123d import export_gltf
 
-    from gearcad.core.outputs import atomic_path
+    from gearcad.files.outputs import atomic_path
     from gearcad.solids.export import export_step
 
     out_dir = Path(out_dir)

@@ -17,8 +17,8 @@ from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
 
-from gearcad.core.outputs import new_file_mode, temp_dir, write_json
-from gearcad.core.errors import BuildError, DesignError
+from gearcad.files.outputs import new_file_mode, temp_dir, write_json
+from gearcad.core.errors import BuildError, DesignError, one_line
 from gearcad.solids.dims import PART_NAMES
 
 FORMATS = ("step", "stl", "dxf")
@@ -252,15 +252,10 @@ def forked(target, *args):
         recv.close()
 
 
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip()
-    return text.splitlines()[0] if text else type(exc).__name__
-
-
 def _send_error(conn, exc: BaseException) -> None:
     """A forked child's failure for its parent: the project's own errors as they are, any
     other as its first line (the parent words it as its own)."""
-    conn.send(("error", exc if isinstance(exc, (BuildError, DesignError)) else _first_line(exc)))
+    conn.send(("error", exc if isinstance(exc, (BuildError, DesignError)) else one_line(exc)))
 
 
 def _child_jobs(conn, jobs, names):
@@ -362,7 +357,7 @@ def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
     except (DesignError, BuildError):
         raise
     except Exception as exc:  # kernel/IO failure while exporting: one line, no traceback
-        raise BuildError(f"{design.name}: export failed ({_first_line(exc)})") from None
+        raise BuildError(f"{design.name}: export failed ({one_line(exc)})") from None
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     say(f"wrote {len(written)} files to {out_dir} in {time.perf_counter() - t0:.2f} s")

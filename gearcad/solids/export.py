@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gearcad.core.outputs import atomic_path
+from gearcad.files.outputs import atomic_path
 from gearcad.core.errors import BuildError
 from gearcad.core.geometry2d import Arc, Line
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from gearcad.core.outputs import atomic_path
+from gearcad.files.outputs import atomic_path
 
 
 class LayoutError(ValueError):

@@ -121,9 +121,9 @@ def _child(conn, design, analysis, out_dir, formats, kwargs):
     except (DesignError, BuildError) as exc:
         conn.send(("error", exc))
     except BaseException as exc:  # noqa: BLE001 - reported to the caller as one line
-        from gearcad.solids.build import _first_line
+        from gearcad.core.errors import one_line
 
-        conn.send(("error", BuildError(f"{design.name}: the solids failed ({_first_line(exc)})")))
+        conn.send(("error", BuildError(f"{design.name}: the solids failed ({one_line(exc)})")))
     finally:
         conn.close()
 
