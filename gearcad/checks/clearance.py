@@ -52,7 +52,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from gearcad.core.geometry2d import Arc, Line, rotate_chain
+from gearcad.core.geometry2d import (Arc, Line, arc_distance, cross, rotate_chain, s1_to_s2,
+                                     s2_to_s1, segment_distance)
 from gearcad.core.conjugate import refine_brackets
 from gearcad.core.kinematics import ExactKinematics, Pose
 from gearcad.core.rim import RimArcs, rim_arcs
@@ -62,10 +63,6 @@ G1_TURN = 1e-9   # rad: corners turning less than this are treated as smooth
 
 # ---------------------------------------------------------------------------------------------
 # signed distance to a region bounded by a chain of arcs and lines
-
-
-def _cross(ax, ay, bx, by):
-    return ax * by - ay * bx
 
 
 class RegionSDF:
@@ -79,7 +76,7 @@ class RegionSDF:
         for j in range(1, n):
             ta = self.chain[j - 1].tangent_at_end()
             tb = self.chain[j].tangent_at_start()
-            turn[j] = float(_cross(ta[0], ta[1], tb[0], tb[1]))
+            turn[j] = float(cross(ta[0], ta[1], tb[0], tb[1]))
         # vertex sign: +1 convex corner of the material (left turn), -1 reflex, 0 smooth/open
         self.vertex_sign = np.where(turn > G1_TURN, 1.0, np.where(turn < -G1_TURN, -1.0, 0.0))
         self.vertices = np.array([p.start for p in self.chain] + [self.chain[-1].end])
@@ -98,15 +95,15 @@ class RegionSDF:
                 sg = 1.0 if prim.sweep >= 0 else -1.0
                 rx, ry = px - cx, py - cy
                 r = np.sqrt(rx * rx + ry * ry)
-                on = ((sg * _cross(sx - cx, sy - cy, rx, ry) >= 0)
-                      & (sg * _cross(rx, ry, ex - cx, ey - cy) >= 0))
+                on = ((sg * cross(sx - cx, sy - cy, rx, ry) >= 0)
+                      & (sg * cross(rx, ry, ex - cx, ey - cy) >= 0))
                 ext = sg * (r - prim.radius)
             else:
                 dx, dy = ex - sx, ey - sy
                 L2 = dx * dx + dy * dy
                 u = ((px - sx) * dx + (py - sy) * dy) / L2
                 on = (u >= 0) & (u <= 1)
-                ext = -_cross(dx, dy, px - sx, py - sy) / math.sqrt(L2)
+                ext = -cross(dx, dy, px - sx, py - sy) / math.sqrt(L2)
             ds, de = dv[j], dv[j + 1]
             use_s = ds <= de
             d = np.where(on, np.abs(ext), np.where(use_s, ds, de))
@@ -188,22 +185,6 @@ def _fs_pieces(profile, rim: RimArcs) -> _FSPieces:
     return _FSPieces(arcs=arcs, lines=lines, ends=[tip0, A, B, C, E, Mp])
 
 
-def _arc_distance(q, cx, cy, r, sd, ed, sg):
-    """Unsigned distance of points q (K, 2) from arcs given per point (closed form)."""
-    vx, vy = q[:, 0] - cx, q[:, 1] - cy
-    on = (sg * _cross(sd[:, 0], sd[:, 1], vx, vy) >= 0) & (sg * _cross(vx, vy, ed[:, 0], ed[:, 1]) >= 0)
-    radial = np.abs(np.hypot(vx, vy) - r)
-    ends = np.minimum(np.hypot(q[:, 0] - cx - sd[:, 0], q[:, 1] - cy - sd[:, 1]),
-                      np.hypot(q[:, 0] - cx - ed[:, 0], q[:, 1] - cy - ed[:, 1]))
-    return np.where(on, radial, ends)
-
-
-def _segment_distance(q, a, b):
-    d = b - a
-    u = np.clip(((q - a) @ d) / float(d @ d), 0.0, 1.0)
-    return np.hypot(q[:, 0] - a[0] - u * d[0], q[:, 1] - a[1] - u * d[1])
-
-
 class ClearanceEngine:
     """Signed clearance of the FS tooth sides against a CS flank, vectorised over poses.
 
@@ -250,7 +231,7 @@ class ClearanceEngine:
             k = np.clip(np.searchsorted(self._g, g), 1, len(self._g) - 1)
             k = np.where(np.abs(self._g[k - 1] - g) < np.abs(self._g[k] - g), k - 1, k)
             anchor = (self._g[k], self._F[k])
-            g = g - (kin.F(g, anchor) - phi) / kin._dF(g)
+            g = g - (kin.F(g, anchor) - phi) / kin.dF(g)
         k = np.clip(np.searchsorted(self._g, g), 1, len(self._g) - 1)
         return g, (self._g[k], self._F[k])
 
@@ -281,7 +262,6 @@ class ClearanceEngine:
     # ---------------------------------------------------------------------------------------
     def _candidates(self, pose: Pose, fs: _FSPieces) -> tuple[np.ndarray, np.ndarray]:
         """The valid FS candidate points of every pose: pose index (K,) and S1 point (K, 2)."""
-        c, s = np.cos(pose.psi), np.sin(pose.psi)
         ox, oy = pose.o2
         M = pose.psi.size
         every = np.arange(M)
@@ -292,12 +272,11 @@ class ClearanceEngine:
         # CS circle centres and CS line normals in S1, per pose
         centres = []
         for cc, _ in self.cs_circles:
-            dx, dy = cc[0] - ox, cc[1] - oy
-            centres.append((dx * c - dy * s, dx * s + dy * c))
+            centres.append(s2_to_s1(cc[0], cc[1], pose.psi, ox, oy))
         normals = []
         for a, b in self.cs_lines:
             t = (b - a) / np.hypot(*(b - a))
-            normals.append((-t[1] * c - t[0] * s, -t[1] * s + t[0] * c))
+            normals.append(s2_to_s1(-t[1], t[0], pose.psi, 0.0, 0.0))
         for (cx0, cy0, ra, sd, ed, sg) in fs.arcs:
             dirs = []
             for cx, cy in centres:
@@ -307,8 +286,8 @@ class ClearanceEngine:
             for nx, ny in normals:
                 dirs += [(nx, ny), (-nx, -ny)]
             for vx, vy in dirs:
-                valid = ((sg * _cross(sd[:, 0], sd[:, 1], vx, vy) >= 0)
-                         & (sg * _cross(vx, vy, ed[:, 0], ed[:, 1]) >= 0))
+                valid = ((sg * cross(sd[:, 0], sd[:, 1], vx, vy) >= 0)
+                         & (sg * cross(vx, vy, ed[:, 0], ed[:, 1]) >= 0))
                 if valid.any():
                     v = valid
                     rr = ra[v] if np.ndim(ra) else ra
@@ -334,11 +313,11 @@ class ClearanceEngine:
         V, M = q.shape[:2]
         qf = q.reshape(-1, 2)
         pose_i = np.tile(np.arange(M), V)
-        dist = np.min([_segment_distance(qf, a, b) for a, b in fs.lines], axis=0)
+        dist = np.min([segment_distance(qf[:, 0], qf[:, 1], a, b) for a, b in fs.lines], axis=0)
         for (cx, cy, r, sd, ed, sg) in fs.arcs:
             take = (lambda v: v[pose_i] if np.ndim(v) else v)  # noqa: E731
-            dist = np.minimum(dist, _arc_distance(qf, take(cx), take(cy), take(r), sd[pose_i],
-                                                  ed[pose_i], sg))
+            dist = np.minimum(dist, arc_distance(qf[:, 0], qf[:, 1], take(cx), take(cy), take(r),
+                                                 sd[pose_i], ed[pose_i], sg))
         x, y = qf[:, 0], qf[:, 1]
         prof, th = self.profile, self.profile.tooth
         ey = rim.joint[pose_i, 1]
@@ -363,9 +342,7 @@ class ClearanceEngine:
             rim = self.rim(p.phi)
             fs = _fs_pieces(self.profile, rim)
             idx, q1 = self._candidates(p, fs)
-            c, s = np.cos(p.psi)[idx], np.sin(p.psi)[idx]
-            x2 = q1[:, 0] * c + q1[:, 1] * s + p.o2[0][idx]
-            y2 = -q1[:, 0] * s + q1[:, 1] * c + p.o2[1][idx]
+            x2, y2 = s1_to_s2(q1[:, 0], q1[:, 1], p.psi[idx], p.o2[0][idx], p.o2[1][idx])
             best = np.full(m, np.inf)
             np.minimum.at(best, idx, self.sdf(np.stack([x2, y2], axis=-1)))
             # CS corners against the FS side (S1)

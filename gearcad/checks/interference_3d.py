@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gearcad.checks.clearance import ClearanceEngine, fs_right_side, tooth_phi, wg_angles
-from gearcad.core.geometry2d import Arc, chain_points
+from gearcad.core.geometry2d import chain_points, s1_to_s2
 
 DEFAULT_TOL = 2e-5   # mm: 0.02 um chord sagitta; 2D/3D agreement band 2 tol = 0.04 um
 
@@ -310,14 +310,11 @@ def _pairs_ring(engine, models, pose, spaces, progress, phi):
     c3 = np.empty((nq, 2))
     fcl_depth = np.zeros((nq, 2))
     collide = np.zeros((nq, 2), bool)
-    per_pose = hasattr(engine, "side_at")
     for k in range(nq):
         T = _transform(pose.psi[k], pose.o2[0, k], pose.o2[1, k],
                        spaces[k] * engine.cs.tooth_space_angle)
-        halves = (models.fs_right, models.fs_left)
-        if per_pose:
-            halves = tuple(_extrude(xy, models.face_width)
-                           for xy in _side_outlines(engine, float(phi[k]), models.tol))
+        halves = tuple(_extrude(xy, models.face_width)
+                       for xy in _side_outlines(engine, float(phi[k]), models.tol))
         for j, mesh in enumerate(halves):
             # fcl's BVH distance is exact for clear meshes and 0 for meshes in collision
             dist = manager.min_distance_single(mesh, transform=T)
@@ -385,19 +382,12 @@ def _pairs_local(engine, models, pose, progress, phi):
     import fcl
 
     cs_obj = fcl.CollisionObject(_bvh(models.cs_local), fcl.Transform())
-    per_pose = hasattr(engine, "rim")
     nq = len(pose.psi)
-    if per_pose:
-        a_r, b_r, a_l, b_l = _rim_parts(engine, phi, models.tol)
-        fixed = [fcl.CollisionObject(_lateral_bvh(xy, models.face_width), fcl.Transform())
-                 for xy in (a_r, a_l)]
-        fixed_xy = (a_r, a_l)
-        b_dist, b_hit = _rim_part_clearance(models, pose, (b_r, b_l))
-    else:
-        fixed = [fcl.CollisionObject(_bvh(m), fcl.Transform())
-                 for m in (models.fs_right, models.fs_left)]
-        fixed_xy = (models.fs_right_xy, models.fs_left_xy)
-        b_dist, b_hit = np.full((nq, 2), np.inf), np.zeros((nq, 2), bool)
+    a_r, b_r, a_l, b_l = _rim_parts(engine, phi, models.tol)
+    fixed = [fcl.CollisionObject(_lateral_bvh(xy, models.face_width), fcl.Transform())
+             for xy in (a_r, a_l)]
+    fixed_xy = (a_r, a_l)
+    b_dist, b_hit = _rim_part_clearance(models, pose, (b_r, b_l))
     c3 = np.empty((nq, 2))
     fcl_depth = np.zeros((nq, 2))
     collide = np.zeros((nq, 2), bool)
@@ -421,8 +411,7 @@ def _pairs_local(engine, models, pose, progress, phi):
             if b_hit[k, j]:
                 collide[k, j] = True
             if collide[k, j]:
-                pts = fixed_xy[j] if not per_pose else np.vstack([fixed_xy[j],
-                                                                  (b_r, b_l)[j][k]])
+                pts = np.vstack([fixed_xy[j], (b_r, b_l)[j][k]])
                 hits.append((k, j, T, pts))
         if progress and (k + 1) % 500 == 0:
             progress(f"  3D check: {k + 1}/{nq} tooth placements")
@@ -441,13 +430,12 @@ def _rim_part_clearance(models, pose, parts):
     poly = shapely.Polygon(models.cs_local_outline)
     ring = poly.exterior
     shapely.prepare(poly)
-    c, s = np.cos(pose.psi), np.sin(pose.psi)
     nq = len(pose.psi)
     dist = np.empty((nq, 2))
     hit = np.zeros((nq, 2), bool)
     for j, b in enumerate(parts):
-        x = c[:, None] * b[..., 0] + s[:, None] * b[..., 1] + pose.o2[0][:, None]
-        y = -s[:, None] * b[..., 0] + c[:, None] * b[..., 1] + pose.o2[1][:, None]
+        x, y = s1_to_s2(b[..., 0], b[..., 1], pose.psi[:, None], pose.o2[0][:, None],
+                        pose.o2[1][:, None])
         polys = shapely.polygons(np.stack([x, y], -1))
         hit[:, j] = shapely.intersects(poly, polys)
         dist[:, j] = np.where(hit[:, j], 0.0, shapely.distance(polys, ring))

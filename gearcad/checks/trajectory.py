@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from gearcad.core.geometry2d import s1_to_s2
 from gearcad.core.kinematics import ExactKinematics
 from gearcad.core.rim import rim_arcs
 
@@ -28,11 +29,9 @@ def trajectories(kin: ExactKinematics, profile, n: int = 721) -> dict:
     pts = np.array([A, A * [-1.0, 1.0], [0.0, 0.0]])
     placed = pose.place(pts)
     rim = rim_arcs(kin, profile, phi, ahead=True)
-    c, s = np.cos(pose.psi), np.sin(pose.psi)
 
     def put(q):
-        return np.column_stack([q[:, 0] * c + q[:, 1] * s + pose.o2[0],
-                                -q[:, 0] * s + q[:, 1] * c + pose.o2[1]])
+        return np.column_stack(s1_to_s2(q[:, 0], q[:, 1], pose.psi, pose.o2[0], pose.o2[1]))
 
     return {"phi": phi, "wg_turn": d.z1 / d.z2 * phi, "A": placed[0], "A_left": placed[1],
             "origin": placed[2], "E": put(rim.joint), "M": put(rim.end)}

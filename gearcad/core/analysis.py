@@ -17,6 +17,7 @@ from gearcad.core.cs_flank import CSFlank, build_cs_flank
 from gearcad.core.deformation import neutral_length_mismatch
 from gearcad.core.design import Design, g1_residuals
 from gearcad.core.errors import SolveError
+from gearcad.core.geometry2d import s1_to_s2
 from gearcad.core.kinematics import Kinematics, make_kinematics
 from gearcad.core.profile import SEGMENTS, ToothProfile
 from gearcad.core.rim import rim_arcs, rim_path_radius
@@ -134,10 +135,7 @@ def fs_root_path_radius(kin: Kinematics, profile: ToothProfile, cells: int = 200
     phi = kin.pose(np.linspace(lo, hi, cells), increasing=True).phi
     rim = rim_arcs(kin, profile, phi, ahead=True)
     pose = kin.pose_at_phi(phi)
-    c, s = np.cos(pose.psi), np.sin(pose.psi)
-    ex, ey = rim.joint[:, 0], rim.joint[:, 1]
-    x2 = ex * c + ey * s + pose.o2[0]
-    y2 = -ex * s + ey * c + pose.o2[1]
+    x2, y2 = s1_to_s2(rim.joint[:, 0], rim.joint[:, 1], pose.psi, pose.o2[0], pose.o2[1])
     return float(max(np.hypot(x2, y2).max(), rim_path_radius(kin, profile.tooth.ds)))
 
 

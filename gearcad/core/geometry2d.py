@@ -18,9 +18,61 @@ import numpy as np
 Point = tuple[float, float]
 
 
+# ---------------------------------------------------------------------------------------------
+# the one rotation, frame change and point distances every layer uses (scalars or arrays)
+
+
+def rotate(x, y, angle):
+    """Points (or vectors) ``(x, y)`` turned clockwise by ``angle`` (the convention of
+    docs/theory.md section 3); scalars or arrays that broadcast."""
+    c, s = np.cos(angle), np.sin(angle)
+    return x * c + y * s, -x * s + y * c
+
+
+def s1_to_s2(x1, y1, psi, ox, oy):
+    """Tooth frame S1 -> CS frame S2: S1 is turned clockwise by ``psi`` and its origin sits at
+    ``(ox, oy)`` (:class:`gearcad.core.kinematics.Pose`)."""
+    x, y = rotate(x1, y1, psi)
+    return x + ox, y + oy
+
+
+def s2_to_s1(x2, y2, psi, ox, oy):
+    """CS frame S2 -> tooth frame S1, the inverse of :func:`s1_to_s2`."""
+    return rotate(x2 - ox, y2 - oy, -psi)
+
+
+def cross(ax, ay, bx, by):
+    """z component of the cross product of ``(ax, ay)`` and ``(bx, by)``."""
+    return ax * by - ay * bx
+
+
+def segment_distance(px, py, a, b):
+    """Unsigned distance of points ``(px, py)`` from the segment ``a -> b`` (a point when
+    ``a == b``)."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    L2 = dx * dx + dy * dy
+    u = np.clip(((px - a[0]) * dx + (py - a[1]) * dy) / L2, 0.0, 1.0) if L2 > 0 else 0.0
+    return np.hypot(px - a[0] - u * dx, py - a[1] - u * dy)
+
+
+def arc_distance(px, py, cx, cy, r, start_dir, end_dir, sweep_sign):
+    """Unsigned distance of points ``(px, py)`` from a minor arc about ``(cx, cy)`` of radius
+    ``r`` running from ``centre + start_dir`` to ``centre + end_dir`` (the directions are the
+    radius vectors of the end points, ``(..., 2)``), counter-clockwise for ``sweep_sign`` +1,
+    clockwise for -1. Closed form, no arctangent: a point is abreast of the arc where its
+    radius vector lies between the two end radii."""
+    vx, vy = px - cx, py - cy
+    sx, sy = start_dir[..., 0], start_dir[..., 1]
+    ex, ey = end_dir[..., 0], end_dir[..., 1]
+    on = (sweep_sign * cross(sx, sy, vx, vy) >= 0) & (sweep_sign * cross(vx, vy, ex, ey) >= 0)
+    radial = np.abs(np.hypot(vx, vy) - r)
+    ends = np.minimum(np.hypot(vx - sx, vy - sy), np.hypot(vx - ex, vy - ey))
+    return np.where(on, radial, ends)
+
+
 def _rot(p, angle: float) -> Point:
-    c, s = math.cos(angle), math.sin(angle)
-    return (p[0] * c + p[1] * s, -p[0] * s + p[1] * c)
+    x, y = rotate(float(p[0]), float(p[1]), angle)
+    return (float(x), float(y))
 
 
 def _mirror(p) -> Point:
@@ -61,12 +113,7 @@ class Line:
     def distance(self, pts) -> np.ndarray:
         """Unsigned distance of points (N, 2) from the segment."""
         pts = np.asarray(pts, dtype=float)
-        a = np.asarray(self.start)
-        d = np.subtract(self.end, self.start)
-        L2 = float(d @ d)
-        u = np.clip(((pts - a) @ d) / L2, 0.0, 1.0) if L2 > 0 else np.zeros(len(pts))
-        q = a + u[:, None] * d
-        return np.hypot(pts[:, 0] - q[:, 0], pts[:, 1] - q[:, 1])
+        return segment_distance(pts[:, 0], pts[:, 1], self.start, self.end)
 
 
 @dataclass(frozen=True)
@@ -133,15 +180,10 @@ class Arc:
     def distance(self, pts) -> np.ndarray:
         """Unsigned distance of points (N, 2) from the arc (closed form)."""
         pts = np.asarray(pts, dtype=float)
-        a0, da = self._angles()
-        rel = pts - np.asarray(self.center)
-        ang = np.arctan2(rel[:, 1], rel[:, 0])
-        u = ((ang - a0) * np.sign(da) + 4 * math.pi) % (2 * math.pi)
-        on = u <= abs(da)
-        radial = np.abs(np.hypot(rel[:, 0], rel[:, 1]) - self.radius)
-        ends = np.minimum(np.hypot(*(pts - np.asarray(self.start)).T),
-                          np.hypot(*(pts - np.asarray(self.end)).T))
-        return np.where(on, radial, ends)
+        c = np.asarray(self.center)
+        return arc_distance(pts[:, 0], pts[:, 1], c[0], c[1], self.radius,
+                            np.subtract(self.start, c), np.subtract(self.end, c),
+                            1.0 if self.sweep >= 0 else -1.0)
 
 
 Primitive = Line | Arc

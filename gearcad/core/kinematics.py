@@ -20,6 +20,7 @@ from numpy.polynomial.legendre import leggauss
 
 from gearcad.core.deformation import DeformationModel, gauss_legendre, make_model
 from gearcad.core.design import Design
+from gearcad.core.geometry2d import s1_to_s2, s2_to_s1
 
 _SHORT_NODES, _SHORT_WEIGHTS = leggauss(5)  # for intervals of a scan cell or less
 
@@ -41,19 +42,13 @@ class Pose:
 
     def place(self, r1: np.ndarray) -> np.ndarray:
         """S1 points ``r1`` (N, 2) -> S2, broadcast to (N, M, 2) over the poses."""
-        c, s = np.cos(self.psi), np.sin(self.psi)
-        x1 = r1[:, 0:1]
-        y1 = r1[:, 1:2]
-        x2 = x1 * c + y1 * s + self.o2[0]
-        y2 = -x1 * s + y1 * c + self.o2[1]
+        x2, y2 = s1_to_s2(r1[:, 0:1], r1[:, 1:2], self.psi, self.o2[0], self.o2[1])
         return np.stack([x2, y2], axis=-1)
 
     def to_tooth(self, p2: np.ndarray) -> np.ndarray:
         """S2 points (N, 2) -> S1 for every pose: (N, M, 2)."""
-        c, s = np.cos(self.psi), np.sin(self.psi)
-        dx = p2[:, 0:1] - self.o2[0]
-        dy = p2[:, 1:2] - self.o2[1]
-        return np.stack([dx * c - dy * s, dx * s + dy * c], axis=-1)
+        x1, y1 = s2_to_s1(p2[:, 0:1], p2[:, 1:2], self.psi, self.o2[0], self.o2[1])
+        return np.stack([x1, y1], axis=-1)
 
 
 class Kinematics:
@@ -95,9 +90,11 @@ class ExactKinematics(Kinematics):
         super().__init__(design, model)
         p = self.model.period
         k = np.arange(8)
-        self._F_period = float(np.sum(gauss_legendre(self._dF, k * p / 8, (k + 1) * p / 8)))
+        self._F_period = float(np.sum(gauss_legendre(self.dF, k * p / 8, (k + 1) * p / 8)))
 
-    def _dF(self, g):
+    def dF(self, g):
+        """``dF / dphi1``: the rate of the undeformed position along the neutral curve (the
+        arc-length integrand over the undeformed neutral radius)."""
         return self.model.arc_integrand(g) / self.r_m
 
     def F(self, phi1, anchor: tuple[np.ndarray, np.ndarray] | None = None):
@@ -106,17 +103,17 @@ class ExactKinematics(Kinematics):
         phi1 = np.asarray(phi1, dtype=float)
         if anchor is not None:
             g0, f0 = anchor
-            return f0 + gauss_legendre(self._dF, g0, phi1, _SHORT_NODES, _SHORT_WEIGHTS)
+            return f0 + gauss_legendre(self.dF, g0, phi1, _SHORT_NODES, _SHORT_WEIGHTS)
         p = self.model.period
         k = np.floor(phi1 / p + 0.5)
         rest = phi1 - k * p
-        return k * self._F_period + gauss_legendre(self._dF, np.zeros_like(rest), rest)
+        return k * self._F_period + gauss_legendre(self.dF, np.zeros_like(rest), rest)
 
     def F_sorted(self, phi1):
         """F on increasing ``phi1``: F at the first point, then composite Gauss-Legendre panel
         integrals between neighbours, summed (each panel exact to rounding)."""
         phi1 = np.asarray(phi1, dtype=float)
-        panels = gauss_legendre(self._dF, phi1[:-1], phi1[1:], _SHORT_NODES, _SHORT_WEIGHTS)
+        panels = gauss_legendre(self.dF, phi1[:-1], phi1[1:], _SHORT_NODES, _SHORT_WEIGHTS)
         return self.F(phi1[0]) + np.concatenate([[0.0], np.cumsum(panels)])
 
     def phi1_of_phi(self, phi):
@@ -124,7 +121,7 @@ class ExactKinematics(Kinematics):
         phi = np.asarray(phi, dtype=float)
         g = phi * 1.0
         for _ in range(30):
-            step = (self.F(g) - phi) / self._dF(g)
+            step = (self.F(g) - phi) / self.dF(g)
             g = g - step
             if np.all(np.abs(step) < 1e-15):
                 break

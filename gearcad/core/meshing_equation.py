@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from gearcad.core.geometry2d import rotate
+
 
 def envelope_equation(x1, y1, tx, ty, psi, psi_t, o2x_t, o2y_t):
     """Cross product of the partial derivatives of ``r2(s, t)``."""
     c, s = np.cos(psi), np.sin(psi)
-    # d r2 / ds = R(psi) T1
-    dsx = tx * c + ty * s
-    dsy = -tx * s + ty * c
+    dsx, dsy = rotate(tx, ty, psi)             # d r2 / ds = R(psi) T1
     # d r2 / dt = psi_t R'(psi) r1 + d o2/dt,  R' r1 = (-x1 sin + y1 cos, -x1 cos - y1 sin)
     dtx = psi_t * (-x1 * s + y1 * c) + o2x_t
     dty = psi_t * (-x1 * c - y1 * s) + o2y_t
@@ -30,12 +30,8 @@ def envelope_equation(x1, y1, tx, ty, psi, psi_t, o2x_t, o2y_t):
 def kinematic_equation(x1, y1, nx, ny, psi, psi_t, o2x_t, o2y_t):
     """``n2 . v`` with the relative velocity of the contact point built in S2: the tooth frame
     turns clockwise at ``psi_t`` about its origin, which moves at ``d o2/dt``."""
-    c, s = np.cos(psi), np.sin(psi)
-    n2x = nx * c + ny * s
-    n2y = -nx * s + ny * c
-    # arm from the tooth origin to the point, in S2
-    ax = x1 * c + y1 * s
-    ay = -x1 * s + y1 * c
+    n2x, n2y = rotate(nx, ny, psi)
+    ax, ay = rotate(x1, y1, psi)               # arm from the tooth origin to the point, in S2
     # clockwise rotation rate psi_t: v_rot = psi_t * (ay, -ax)
     vx = psi_t * ay + o2x_t
     vy = -psi_t * ax + o2y_t
@@ -45,9 +41,7 @@ def kinematic_equation(x1, y1, nx, ny, psi, psi_t, o2x_t, o2y_t):
 def scan_matrix(x1, y1, nx, ny, psi, psi_t, o2x_t, o2y_t):
     """The meshing function on a grid, reduced to S1 so that it is one (N, 3) x (3, M) product:
     ``f = (nx y1 - ny x1) psi_t + n1 . R(psi)^T o2_t`` (identical to both forms above)."""
-    c, s = np.cos(psi), np.sin(psi)
-    qx = c * o2x_t - s * o2y_t
-    qy = s * o2x_t + c * o2y_t
+    qx, qy = rotate(o2x_t, o2y_t, -psi)        # R(psi)^T o2_t
     left = np.stack([nx * y1 - ny * x1, nx, ny], axis=1)
     right = np.stack([psi_t, qx, qy])
     return left @ right

@@ -28,6 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gearcad.core.geometry2d import rotate, s2_to_s1
+
 
 @dataclass(frozen=True)
 class RimArcs:
@@ -63,12 +65,8 @@ def rim_points_s1(kin, phi, ds: float, ahead: bool = True, offset=None) -> np.nd
     delta = d.z1 / d.z2 * sign * off
     px = pm.o2[0] + ds * np.sin(pm.psi)
     py = pm.o2[1] + ds * np.cos(pm.psi)
-    c, s = np.cos(delta), np.sin(delta)
-    qx, qy = px * c + py * s, -px * s + py * c
-    # S2 -> S1 of the tooth
-    cp, sp = np.cos(p0.psi), np.sin(p0.psi)
-    dx, dy = qx - p0.o2[0], qy - p0.o2[1]
-    return np.stack([dx * cp - dy * sp, dx * sp + dy * cp], axis=-1)
+    qx, qy = rotate(px, py, delta)
+    return np.stack(s2_to_s1(qx, qy, p0.psi, p0.o2[0], p0.o2[1]), axis=-1)   # S2 -> S1
 
 
 def rim_arcs(kin, profile, phi, ahead: bool = True) -> RimArcs:

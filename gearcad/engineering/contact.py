@@ -143,7 +143,7 @@ def contact_quantities(analysis, inputs: ContactInputs | None = None) -> Contact
         # d phi2/dtime = (z1/z2) d phi/dtime (docs/theory.md section 3)
         dphi_dtime = a.design.z2 / a.design.z1 * inp.omega
         if a.principle == "exact":
-            dphi_dt = a.kinematics._dF(r.t)
+            dphi_dt = a.kinematics.dF(r.t)
         else:
             dphi_dt = np.ones(n)
         dt_dtime = dphi_dtime / dphi_dt
