@@ -162,3 +162,20 @@ def side_clearances(kin, profile, cs, phi, h=H, cs_poly=None):
             a = min(a, b)
         out.append(a)
     return out[0], out[1]
+
+
+def side_points_s1(kin, profile, phi, h=H, left=False):
+    """Dense points of one side of the FS tooth at undeformed ``phi`` in its S1: the half tooth
+    (concave arc continued under the root line) and the rim (the offset neutral curve,
+    :func:`rim_s2`) from the tooth axis to the point midway to the neighbouring tooth. Points
+    inside the material may be among them: they are never nearer the CS than the outline."""
+    pitch = 2 * math.pi / kin.design.z1
+    tooth = tooth_polygon_s1(profile, h)
+    half = tooth[tooth[:, 0] <= 0] if left else tooth[tooth[:, 0] >= 0]
+    pose = kin.pose_at_phi(np.array([phi]))
+    n = int(math.ceil(pitch / 2 * kin.design.r_m / h)) + 1
+    u = phi + (np.linspace(-pitch / 2, 0.0, n) if left else np.linspace(0.0, pitch / 2, n))
+    rim, _ = rim_s2(kin, phi, u, profile.tooth.ds)
+    rim1 = _to_s1(pose, rim)
+    # the rim under the half tooth lies inside the continued flank: keep what is outside it
+    return np.vstack([half, rim1])

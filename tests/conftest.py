@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 from pathlib import Path
 
@@ -13,6 +14,11 @@ REFERENCE = ROOT / "templates" / "hd20-i80-reference.toml"
 DATA = Path(__file__).resolve().parent / "data"   # copied from shared/data
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+# CadQuery and build123d 0.13 need different OCP builds, so the CadQuery interop tests run in
+# an environment of their own (the README's test command, `.ci/run`); in that environment
+# CadQuery is installed and the file is collected, in the main one it is not collected at all
+collect_ignore = [] if importlib.util.find_spec("cadquery") else ["test_cadquery.py"]
 
 
 @pytest.fixture(scope="session")

@@ -6,7 +6,8 @@ import dataclasses
 import math
 
 import numpy as np
-from brute_force import sample
+import shapely
+from brute_force import sample, side_points_s1
 import pytest
 from scipy.spatial import cKDTree
 
@@ -23,6 +24,8 @@ from gearcad.core.kinematics import make_kinematics
 
 
 def fs_side_s1(profile, h, left=False):
+    """The side with a straight root line from D (for placing a tooth by hand, where the rim
+    does not matter)."""
     x_half = math.pi * profile.module / 2
     pts = [sample(Line((0.0, profile.y_tip), profile.A), h)]
     pts += [sample(p, h) for p in profile.flank_chain()]
@@ -51,12 +54,12 @@ def place(pose_k, pts1):
     return np.column_stack([x, y])
 
 
-def clearance_and_backlash(profile, cs, pose_k, r_p1, left=False, h=1e-5):
-    """(normal clearance, circumferential backlash), mm, of one side at one pose.
-
-    ``pose_k = (psi, o2x, o2y)``. The left side is evaluated directly: the FS left side and
-    the CS left flank are the mirror images of the right ones."""
-    fs = place(pose_k, fs_side_s1(profile, h, left))
+def clearance_and_backlash(kin, profile, cs, phi, pose_k, r_p1, left=False, h=1e-5):
+    """(normal clearance, circumferential backlash), mm, of one side of the tooth at undeformed
+    ``phi`` (pose ``pose_k = (psi, o2x, o2y)``), the rim included (``side_points_s1``).
+    The comparison is made on the right-hand geometry: the left side and the CS left flank
+    are mirrored."""
+    fs = place(pose_k, side_points_s1(kin, profile, phi, h, left))
     cs_pts = cs_right_boundary(cs, h)
     if left:
         cs_pts = cs_pts * [-1.0, 1.0]
@@ -82,7 +85,9 @@ def clearance_and_backlash(profile, cs, pose_k, r_p1, left=False, h=1e-5):
         sel = inside & (dc >= dc[inside].max() - 2 * hc)
     else:
         sel = dc <= dc.min() + 2 * hc
-    dist, _ = cKDTree(cs_pts).query(fs[sel])
+    # exact distances to the CS polyline (segments, not its vertices: at a near-contact the
+    # nearest vertex would be off by up to h^2 / (8 d))
+    dist = shapely.distance(shapely.points(fs[sel]), shapely.LineString(cs_pts))
     clearance = -dist.max() if inside.any() else dist.min()
     m = (r_p >= rr[0]) & (r_p <= rr[-1])
     gap = np.interp(r_p[m], rr, gg) - g_p[m]
@@ -148,8 +153,8 @@ def test_w0_three_percent_larger_interferes_near_the_major_axis(reference_design
 
 
 def test_backlash_first_ten_teeth_matches_brute_force(engine, reference_design, exact_analysis):
-    """Against dense sampling of both outlines (10 nm), a k-d tree and the polar-angle gap:
-    to 0.05 um, both flanks, normal clearance and circumferential backlash."""
+    """Against dense sampling of both outlines (10 nm), rim included, a k-d tree and the
+    polar-angle gap: to 3 nm, both flanks, normal clearance and circumferential backlash."""
     d, a = reference_design, exact_analysis
     phi = 2 * math.pi * np.arange(10) / d.z1
     bl = engine.backlash(phi)
@@ -157,9 +162,10 @@ def test_backlash_first_ten_teeth_matches_brute_force(engine, reference_design, 
     for i in range(10):
         pk = (pose.psi[i], pose.o2[0, i], pose.o2[1, i])
         for side, left in (("right", False), ("left", True)):
-            c, b = clearance_and_backlash(a.profile, a.cs, pk, d.r_p1, left=left, h=1e-5)
-            assert bl[f"clearance_{side}"][i] == pytest.approx(c, abs=5e-5), (i, side)
-            assert bl[f"backlash_{side}"][i] == pytest.approx(b, abs=5e-5), (i, side)
+            c, b = clearance_and_backlash(engine.kin, a.profile, a.cs, float(phi[i]), pk,
+                                          d.r_p1, left=left, h=1e-5)
+            assert bl[f"clearance_{side}"][i] == pytest.approx(c, abs=3e-6), (i, side)
+            assert bl[f"backlash_{side}"][i] == pytest.approx(b, abs=3e-6), (i, side)
     # the published reference design (docs/reference-design.md): the working (right) flank within about +-1 um, the opposite flank
     # opening roughly linearly to about 0.034 mm at the tenth tooth
     assert np.abs(bl["backlash_right"]).max() < 1e-3

@@ -164,11 +164,21 @@ def test_a_file_that_is_not_a_template_is_one_line(make, needle, reference_path,
     assert tree(tmp_path) == before
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root reads any file")
-def test_an_unreadable_file_is_one_line(reference_path, tmp_path, capsys):
+def test_an_unreadable_file_is_one_line(reference_path, tmp_path, capsys, monkeypatch):
     p = tmp_path / "t.toml"
     p.write_text(reference_path.read_text())
     p.chmod(0)
+    if os.geteuid() == 0:
+        # root reads any file: the refusal the system gives anyone else, made here
+        import builtins
+
+        real_open = builtins.open
+
+        def refuse(file, *args, **kwargs):
+            if str(file) == str(p):
+                raise PermissionError(13, "Permission denied", str(file))
+            return real_open(file, *args, **kwargs)
+        monkeypatch.setattr(builtins, "open", refuse)
     one_line_exit_2(["analyze", p], capsys, "cannot be read")
 
 

@@ -18,15 +18,26 @@ from gearcad.core.kinematics import make_kinematics
 CORNERS = corner_designs() + random_designs(4, seed=21)
 
 
+#: the engine against the brute force at the worst position: 2.5 nm (measured: 1.8 nm at most
+#: over these 16 designs; the brute force measures exact segment distances between outlines
+#: sampled every 2 um)
+AT_WORST = 2.5e-6
+#: over the engagement zone, where either clearance is below 20 um: 0.1 um (measured: 75 nm at
+#: most, where the rim between the teeth is nearest; the engine's rim is a circle through three
+#: exact points of the offset neutral curve, docs/theory.md)
+OVER_ZONE = 1e-4
+
+
 def tolerance(c: float) -> float:
-    """0.3 um, or 2 % where deeper than 5 um."""
-    return max(3e-4, 0.02 * abs(c)) if c < -5e-3 else 3e-4
+    """The zone tolerance, or 2 % where deeper than 5 um."""
+    return max(OVER_ZONE, 0.02 * abs(c)) if c < -5e-3 else OVER_ZONE
 
 
 @pytest.mark.parametrize("design", CORNERS, ids=[d.name for d in CORNERS])
 def test_engine_matches_brute_force(design):
-    """Minimum clearance within 0.3 um (2 % deeper than 5 um), at the same tooth position and
-    side; and nowhere over the lobe does the brute force find a worse position."""
+    """Minimum clearance within 2.5 nm at the same tooth position and side; within 0.1 um
+    (2 % deeper than 5 um) over the engagement zone; and nowhere over the lobe does the brute
+    force find a worse position."""
     a = analyze(design, "exact", "envelope", 301)
     kin = make_kinematics(design, "exact")
     eng = ClearanceEngine(a.profile, a.cs, kin)
@@ -37,7 +48,7 @@ def test_engine_matches_brute_force(design):
     side_w = 0 if sw.right[k] <= sw.left[k] else 1
     poly = cs_polygon(a.cs)
     br = side_clearances(kin, a.profile, a.cs, phi_w, cs_poly=poly)
-    assert br[side_w] == pytest.approx(c_w, abs=tolerance(c_w)), (phi_w, br, c_w)
+    assert br[side_w] == pytest.approx(c_w, abs=AT_WORST), (phi_w, br, c_w)
     if abs(br[0] - br[1]) > 2 * tolerance(c_w):
         assert int(np.argmin(br)) == side_w
     # a scan of the engagement zone: the engine agrees where it matters, and the brute force

@@ -1,0 +1,118 @@
+"""Golden figures: every figure the README's "The reference design in numbers" table prints is
+computed here and must read, at the precision printed, exactly as the README has it; and each
+is held against the independent source its row names (a published value, the brute force, a
+closed form, the independent conjugate points).
+
+A figure that changes because the code changed fails here until the README says the new one:
+the README cannot drift from the code.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from brute_force import cs_polygon, side_clearances
+from gearcad.checks.clearance import sweep
+from gearcad.checks.coning import coning_check, coning_factors
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def readme_table() -> dict[str, tuple[str, str]]:
+    """``{figure: (value, truth)}`` of the table between the golden markers."""
+    text = README.read_text(encoding="utf-8")
+    block = text.split("<!-- golden:start -->")[1].split("<!-- golden:end -->")[0]
+    rows = {}
+    for line in block.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 3 and not set(cells[0]) <= set("-: ") and cells[0] != "figure":
+            rows[cells[0]] = (cells[1], cells[2])
+    return rows
+
+
+@pytest.fixture(scope="module")
+def figures(reference_design, exact_analysis, engine):
+    """The figures as the code computes them, formatted as printed, with what they rest on."""
+    d, a = reference_design, exact_analysis
+    sw = sweep(engine, 181)
+    both = sw.both
+    k = np.unravel_index(int(np.argmin(both)), both.shape)
+    flank = "right" if sw.right[k] <= sw.left[k] else "left"
+    worst = float(both[k])
+    bl = engine.backlash(2 * math.pi * np.arange(10) / d.z1)
+    sections = coning_check(d, a.profile, a.cs, coning_factors(d), angles=181,
+                            nominal=(engine, sw))
+    contact = (both < 1e-3).sum(axis=0)
+    out = {
+        "minimum clearance over the WG turn (181 angles)":
+            (f"{worst * 1e3:.3f} µm", {"value": worst, "phi": float(sw.phi[k]), "flank": flank}),
+        "where": (f"tooth {int(sw.teeth[k[0]])}, {flank} flank, phi = {float(sw.phi[k]):.3f} rad",
+                  None),
+        "idle-flank backlash at tooth 9": (f"{bl['backlash_left'][9] * 1e3:.1f} µm",
+                                           float(bl["backlash_left"][9])),
+        "working-flank backlash, teeth 0-9, largest": (
+            f"{np.abs(bl['backlash_right']).max() * 1e3:.2f} µm",
+            float(np.abs(bl["backlash_right"]).max())),
+        "coning, front / middle / rear section": (
+            " / ".join(f"{s['min_clearance'] * 1e3:.1f}" for s in sections) + " µm", sections),
+        "teeth within 1 µm of contact": (f"{contact.min()} to {contact.max()} of {d.z1}", None),
+        "CS tip circle": (f"R = {a.cs.tip_radius:.3f} mm", float(a.cs.tip_radius)),
+    }
+    return out
+
+
+def test_every_readme_figure_reads_as_the_code_computes_it(figures):
+    table = readme_table()
+    assert set(table) == set(figures), set(table) ^ set(figures)
+    for name, (printed, _) in figures.items():
+        assert table[name][0] == printed, (name, table[name][0], printed)
+
+
+def test_each_figure_names_its_source():
+    for name, (_, truth) in readme_table().items():
+        assert re.search(r"brute force|published|independent|closed form|count", truth), name
+
+
+def test_minimum_clearance_is_the_brute_force_one(figures, reference_design, exact_analysis,
+                                                  engine):
+    """The brute force (tests/brute_force.py) at the worst position, to 2.5 nm."""
+    w = figures["minimum clearance over the WG turn (181 angles)"][1]
+    a = exact_analysis
+    br = side_clearances(engine.kin, a.profile, a.cs, w["phi"], cs_poly=cs_polygon(a.cs))
+    assert br[0 if w["flank"] == "right" else 1] == pytest.approx(w["value"], abs=2.5e-6)
+
+
+def test_backlash_figures_match_the_published_study(figures):
+    """The study: the working flank within about +-1 µm over the first ten teeth, the idle
+    flank opening to about 0.034 mm at the tenth (docs/reference-design.md)."""
+    assert figures["working-flank backlash, teeth 0-9, largest"][1] < 1e-3
+    assert figures["idle-flank backlash at tooth 9"][1] == pytest.approx(0.034, abs=0.002)
+
+
+def test_coning_front_section_is_the_brute_force_one(figures, reference_design, exact_analysis):
+    """The front section (``w0`` scaled by its coning factor) at its worst position, by the
+    brute force, to 2.5 nm."""
+    import dataclasses
+
+    from gearcad.checks.clearance import ClearanceEngine
+    from gearcad.core.kinematics import make_kinematics
+
+    front = figures["coning, front / middle / rear section"][1][0]
+    d = dataclasses.replace(reference_design, w0=reference_design.w0 * front["factor"])
+    a = exact_analysis
+    kin = make_kinematics(d, "exact")
+    eng = ClearanceEngine(a.profile, a.cs, kin)
+    sw = sweep(eng, 181)
+    k = np.unravel_index(int(np.argmin(sw.both)), sw.both.shape)
+    assert float(sw.both[k]) == pytest.approx(front["min_clearance"], abs=1e-12)
+    br = side_clearances(kin, a.profile, a.cs, float(sw.phi[k]), cs_poly=cs_polygon(a.cs))
+    assert min(br) == pytest.approx(front["min_clearance"], abs=2.5e-6)
+
+
+def test_cs_tip_circle_matches_the_published_study(figures):
+    assert figures["CS tip circle"][1] == pytest.approx(25.56, abs=0.01)
