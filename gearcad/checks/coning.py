@@ -20,6 +20,7 @@ from dataclasses import replace
 import numpy as np
 
 from gearcad.checks.clearance import ClearanceEngine, sweep
+from gearcad.core.design import flexspline_axial
 from gearcad.core.kinematics import make_kinematics
 
 SECTIONS = ("front", "middle", "rear")
@@ -28,11 +29,10 @@ SECTIONS = ("front", "middle", "rear")
 def coning_factors(design, cup_length: float | None = None,
                    face_width: float | None = None) -> tuple[float, float, float]:
     """(front, middle, rear) factors on ``w0`` of the linear model (module docstring). Defaults:
-    the template's ``flexspline.face_width`` (else 0.1 pitch diameter) and a cup length of
-    0.6 pitch diameter (the solid layer's default)."""
-    fs = (design.parts or {}).get("flexspline", {}) or {}
-    b = face_width or fs.get("face_width") or 0.1 * 2 * design.r_p1
-    L = cup_length or fs.get("length") or 0.6 * 2 * design.r_p1
+    the flexspline's face width and length (:func:`gearcad.core.design.flexspline_axial`)."""
+    b0, L0 = flexspline_axial(design)
+    b = face_width or b0
+    L = cup_length or L0
     mid = L - b / 2
     if mid <= 0:
         raise ValueError("cup length must exceed half the face width")

@@ -322,3 +322,21 @@ def check_name(name: Any, where: str = "name") -> str:
             else repr(name[:57]) + "..."
         raise DesignError(f"{where} = {shown}: a name must be {NAME_LIMIT}")
     return name
+
+
+#: the flexspline's axial dimensions when the template leaves them out, as fractions of the
+#: pitch diameter d1 (the solids, the coning model and the checks all take them from here)
+FS_FACE_WIDTH_PER_D1 = 0.1
+FS_LENGTH_PER_D1 = 0.6
+
+
+def flexspline_axial(design: Design) -> tuple[float, float]:
+    """``(face width b, length L)`` of the flexspline, mm: the template's
+    ``flexspline.face_width`` and ``flexspline.length``, else the defaults above."""
+    fs = (design.parts or {}).get("flexspline", {}) or {}
+    d1 = 2 * design.r_p1
+    b = fs.get("face_width")
+    L = fs.get("length")
+    return (FS_FACE_WIDTH_PER_D1 * d1 if b is None else float(b),
+            FS_LENGTH_PER_D1 * d1 if L is None else float(L))
+

@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from gearcad.core.design import Design
+from gearcad.core.design import Design, flexspline_axial
 from gearcad.core.errors import DesignError
 from gearcad.core.profile import ToothProfile
 
@@ -130,12 +130,11 @@ def flexspline_dims(design: Design, profile: ToothProfile) -> FlexsplineDims:
     r_bore = design.r_m - ds
     rim = r_root - r_bore
     kind = p.get("type", "cup") or "cup"
-    b = _or(p.get("face_width"), 0.1 * d1)
+    b, L = flexspline_axial(design)
     tw = _or(p.get("wall_thickness"), 0.6 * rim)
     if tw >= rim:
         _fail(sec, "wall_thickness", tw, f"must be below the rim thickness {rim:.4g} mm "
                                          f"(root radius {r_root:.4g} - bore radius {r_bore:.4g})")
-    L = _or(p.get("length"), 0.6 * d1)
     rf = _or(p.get("fillet_radius"), 0.06 * d1)
     td = _or(p.get("diaphragm_thickness"), tw)
     th = _or(p.get("hub_thickness"), 0.08 * d1)
