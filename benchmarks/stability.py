@@ -62,7 +62,7 @@ def child(seed: int, index: int, angles: int, solids: bool) -> dict:
         out.update(verdict=summ["verdict"], min_clearance=summ["min_clearance"],
                    tolerance=summ["penetration_tolerance"], worst=summ["worst"],
                    warnings=list(a.cs.warnings))
-        out["tag"] = "OK" if summ["verdict"] == "pass" else "INTERFERENCE"
+        out["tag"] = "OK" if summ["verdict"] == "meshes" else "INTERFERENCE"
         if out["tag"] == "INTERFERENCE":
             from brute_force import side_clearances
 

@@ -140,21 +140,22 @@ class CheckResult:
     """The meshing verdict and the numbers behind it (lengths mm, angles rad)."""
 
     name: str
-    verdict: str                 # "pass" or "interference"
+    verdict: str                 # "meshes" or "interferes"
     verdict_text: str
     min_clearance: float         # over the 2D sweep; negative: penetration depth
     max_penetration: float
-    tolerance: float             # allowed penetration (the fitted arcs' deviation)
+    tolerance: float             # allowed penetration: the CS flank as built from the exact
+    #                              conjugate (+1 nm), or [check] allowed_penetration
     worst: dict                  # tooth, theta, phi, flank of the minimum clearance
     backlash: tuple              # per tooth from the major axis (dicts)
     teeth_in_contact: tuple[int, int]
     report: dict = field(repr=False, default_factory=dict)
     paths: dict = field(default_factory=dict)
-    warnings: tuple = ()         # every warning of the analysis behind the check
+    warnings: tuple = ()         # every warning of the design: analysis and contact (Hertz)
 
     @property
     def meshes(self) -> bool:
-        return self.verdict == "pass"
+        return self.verdict == "meshes"
 
     @property
     def exit_status(self) -> int:
@@ -162,9 +163,10 @@ class CheckResult:
         return 0 if self.meshes else 3
 
     def to_json(self) -> str:
-        from gearcad.files.outputs import json_default
+        from gearcad.files.outputs import finite_json, json_default
 
-        return json.dumps(self.report, indent=2, default=json_default)
+        return json.dumps(finite_json(self.report), indent=2, allow_nan=False,
+                          default=json_default)
 
 
 def check(analysis: Analysis, out_dir=None, progress: Progress = None, *,
@@ -173,7 +175,8 @@ def check(analysis: Analysis, out_dir=None, progress: Progress = None, *,
     against the CS of ``analysis``: clearance map, backlash, trajectories, coning sections and
     (``run_3d``) the trimesh/FCL check. ``settings``: ``angles``, ``angles_3d``,
     ``tessellation``, ``contact_tol``, ``backlash_teeth``, ``coning``, ``cup_length``, as the
-    ``[check]`` keys. With ``out_dir`` the report is written to ``out_dir/check/``."""
+    ``[check]`` keys, ``allowed_penetration`` (um) included. With ``out_dir`` the report is
+    written to ``out_dir/check/``."""
     from gearcad.checks import pipeline
     from gearcad.checks.settings import resolve_settings
 
@@ -208,7 +211,8 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
         coning_in_verdict: bool | None = None) -> dict:
     """The main job: analysis, solids and checks of one design into ``out_dir``
     (``analysis.json``, ``conjugate.png``, the solids, ``check/``); returns what it wrote:
-    ``warnings`` (every warning of the analysis) and, with the checks, ``check.summary``
+    ``warnings`` (every warning of the design: the analysis and the contact quantities, the
+    same list as the check report's) and, with the checks, ``check.summary``
     (``verdict``, ``verdict_text``, ``max_penetration``, ...). :func:`exit_status` of it is
     the command's exit status.
 
@@ -218,6 +222,7 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
     record and runs the checks; the check report is drawn meanwhile and moved into place only
     once the solids are complete, so a failing build leaves the same files behind as in the sequential
     order (``parallel=False``), and the files are the same either way."""
+    from gearcad.checks.pipeline import contact_section, design_warnings
     from gearcad.files import outputs
     from gearcad.engineering.analysis_report import analysis_record, summary
     from gearcad.engineering.contact import contact_quantities
@@ -241,7 +246,7 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
         agreement = theory_agreement(a)
         cq = contact_quantities(a)
         say(summary(a, agreement, cq))
-        result["warnings"] = list(a.warnings) + [w for w in cq.warnings if w not in a.warnings]
+        result["warnings"] = design_warnings(a, contact_section(a, cq)[1])
         out_dir.mkdir(parents=True, exist_ok=True)
         outputs.write_json(out_dir / "analysis.json", analysis_record(a, agreement, cq))
         from gearcad.pictures.conjugate import plot_analysis
@@ -264,7 +269,8 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
             k += 1
             say(f"[{k}/{n}] meshing checks ...")
             report = _check_job(design, a, out_dir, angles, principle, run_3d, progress,
-                                worker, result, coning_in_verdict)
+                                worker, result, coning_in_verdict, cq)
+            result["warnings"] = list(report["warnings"])
             # the full report is check/report.json; the job's result keeps the verdict and paths
             result["check"] = {k2: report[k2] for k2 in ("summary", "backlash", "paths",
                                                           "timings_s", "warnings")
@@ -276,7 +282,7 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
 
 
 def _check_job(design, a, out_dir, angles, principle, run_3d, progress, worker, result,
-               coning_in_verdict=None) -> dict:
+               coning_in_verdict=None, contact=None) -> dict:
     """The checks (as :func:`gearcad.checks.pipeline.check_all`); with a build ``worker``, the
     report is drawn meanwhile and moved into place once the worker has delivered the solids
     (its error is raised instead, and no report is left)."""
@@ -286,7 +292,7 @@ def _check_job(design, a, out_dir, angles, principle, run_3d, progress, worker, 
     t0 = time.perf_counter()
     settings = resolve_settings(design, principle, run_3d, len(set(a.roots.s)), None, angles=angles,
                                 coning_in_verdict=coning_in_verdict)
-    ctx, report = pipeline.evaluate(design, settings, a, progress)
+    ctx, report = pipeline.evaluate(design, settings, a, progress, contact)
 
     def solids_done():
         result["build"] = worker.result()

@@ -52,8 +52,8 @@ def test_results_are_frozen(exact_analysis):
 def test_check_result_matches_the_command(reference_path, exact_analysis, tmp_path):
     r = gearcad.check(exact_analysis, angles=9, coning=False)
     with pytest.raises(dataclasses.FrozenInstanceError):
-        r.verdict = "pass"
-    assert r.verdict in ("pass", "interference")
+        r.verdict = "meshes"
+    assert r.verdict in ("meshes", "interferes")
     assert r.max_penetration == pytest.approx(max(0.0, -r.min_clearance), abs=0)
     main(["check", str(reference_path), "--out", str(tmp_path), "--angles", "9", "--no-3d",
           "--no-coning"])

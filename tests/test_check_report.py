@@ -56,7 +56,7 @@ def test_report_files(report):
     assert len(data["backlash"]) == 10
     assert [c["section"] for c in data["coning"]] == ["front", "middle", "rear"]
     s = data["summary"]
-    assert s["verdict"] == "pass" and len(s["teeth_in_contact"]) == 7
+    assert s["verdict"] == "meshes" and len(s["teeth_in_contact"]) == 7
     assert data["mesh_3d"]["unexplained"] == 0
 
 

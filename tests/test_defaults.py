@@ -25,7 +25,7 @@ def test_defaults_never_refuse(design):
     s = resolve_settings(design, "exact", False, 201, False, angles=7, backlash_teeth=1)
     ctx = pipeline.run_stages(pipeline.prepare(design, s, None, progress=None))
     report = pipeline.report_dict(ctx)
-    assert report["summary"]["verdict"] in ("pass", "interference")
+    assert report["summary"]["verdict"] in ("meshes", "interferes")
     cs = ctx.analysis.cs
     # the tip circle clears the FS root path (rim and flank-rim joint) by the stated margin,
     # the root circle clears the FS tip path by the root clearance

@@ -187,15 +187,15 @@ def test_teeth_in_mesh_at_the_major_axis(checked):
 
 
 def test_verdict_box_is_never_green_beside_an_interference():
-    base = {"verdict": "pass", "verdict_text": "The set meshes: 0.105 um deep.",
+    base = {"verdict": "meshes", "verdict_text": "The set meshes: 0.105 um deep.",
             "rule": "r", "min_clearance": -1e-4, "max_penetration": 1e-4,
             "penetration_tolerance": 1.2e-4}
     assert rep._verdict(base)[0] == "ok"
     assert "µm" in rep._verdict(base)[1] and " um" not in rep._verdict(base)[1]
-    assert rep._verdict({**base, "coning_verdict": "interference"})[0] == "warn"
+    assert rep._verdict({**base, "coning_verdict": "interferes"})[0] == "warn"
     assert rep._verdict({**base, "mesh_3d": "the 3D check disagrees at 2 placements"})[0] == \
         "warn"
-    assert rep._verdict({**base, "verdict": "interference"})[0] == "bad"
+    assert rep._verdict({**base, "verdict": "interferes"})[0] == "bad"
     # an older report without a rule: the sentence is made from the numbers, with depth and
     # place
     old = {k: v for k, v in base.items() if k not in ("rule", "verdict_text")}

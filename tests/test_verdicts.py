@@ -75,15 +75,15 @@ def test_exit_status_and_verdict_line(tmp_path, reference_path, capsys):
                in ln for ln in out)
     rep = json.loads((tmp_path / "hd20-i80-reference" / "check" / "report.json").read_text())
     s = rep["summary"]
-    assert s["verdict"] == "pass" and s["coning_verdict"] == "interference"
+    assert s["verdict"] == "meshes" and s["coning_verdict"] == "interferes"
     assert s["mesh_3d"] == "not run" and "rule" in s and isinstance(rep["warnings"], list)
     assert main(args + ["--coning-verdict"]) == 3
     last = capsys.readouterr().out.strip().splitlines()[-1]
     assert last.startswith("VERDICT: interferes.") and "um deep" in last and "tooth" in last
     rep = json.loads((tmp_path / "hd20-i80-reference" / "check" / "report.json").read_text())
-    assert rep["summary"]["verdict"] == "interference"
-    assert rep["summary"]["coning_verdict"] == "interference"
-    assert rep["summary"]["design_verdict"] == "pass"
+    assert rep["summary"]["verdict"] == "interferes"
+    assert rep["summary"]["coning_verdict"] == "interferes"
+    assert rep["summary"]["design_verdict"] == "meshes"
 
 
 def test_coning_in_verdict_from_the_template(reference_design):

@@ -23,13 +23,23 @@ from gearcad.checks.coning import finite_or_none
 from gearcad.checks.settings import CheckSettings, resolve_settings
 from gearcad.core.design import Design
 
-#: mm: the smallest penetration the verdict acts on (0.1 um: below the surface finish of
-#: ground teeth; the 2D engine itself agrees with a brute force to nanometres)
-PENETRATION_FLOOR = 1e-4
+#: mm: what the default tolerance adds to the flank deviation for the resolution of the sweep
+#: (the deviation is measured at the sampled conjugate points, the sweep between them finds
+#: the deepest cut up to about 0.02 nm deeper; the 2D engine agrees with a brute force to
+#: nanometres)
+RESOLUTION = 1e-6
+
+#: the two verdicts, in the API, report.json, the report page and on the console alike
+MESHES, INTERFERES = "meshes", "interferes"
+
+TOLERANCE_RULE = ("by default the largest distance of the exact conjugate points from the CS "
+                  "flank as built (the fitted arcs and the bridge between them) plus 1 nm for "
+                  "the sweep's resolution; [check] allowed_penetration (um) sets another "
+                  "(negative: a clearance demanded)")
 
 VERDICT_RULE = ("The set meshes when no FS tooth, placed by the exact kinematics at every WG "
-                "angle of the 2D sweep, penetrates the CS deeper than the tolerance: the fitted "
-                "CS arcs' largest deviation from the exact conjugate points, at least 0.1 um. "
+                "angle of the 2D sweep, penetrates the CS deeper than the tolerance: "
+                + TOLERANCE_RULE + ". "
                 "The 3D check, when run, confirms the 2D sweep or reports where it disagrees. "
                 "The coning sections get a verdict of their own, which sets the exit status "
                 "only with [check] coning_in_verdict = true (or --coning-verdict). Exit status "
@@ -46,6 +56,7 @@ class CheckContext:
     engine: object
     kinematics: object
     say: Callable[[str], None]
+    contact: object = None        # gearcad.engineering.contact.ContactQuantities, if had
     results: dict = field(default_factory=dict)
     timings: dict = field(default_factory=dict)
 
@@ -53,7 +64,8 @@ class CheckContext:
 @dataclass(frozen=True)
 class SweepResult:
     sweep: object                 # gearcad.checks.clearance.Sweep
-    tolerance: float              # allowed penetration: the fitted arcs' deviation, mm
+    tolerance: float              # allowed penetration, mm (negative: clearance demanded)
+    tolerance_text: str           # the tolerance in words: its value and where it comes from
     worst_index: tuple[int, int]
     worst_flank: str
     in_contact: np.ndarray        # teeth in contact per WG angle
@@ -71,12 +83,21 @@ class BacklashResult:
 # stages
 
 
-def penetration_tolerance(cs) -> float:
-    """The penetration the verdict allows, mm: the fitted CS arcs' largest deviation from the
-    exact conjugate points (a CS of least-squares arcs may cut into the swept tooth that far),
-    and never below :data:`PENETRATION_FLOOR`."""
-    return max(PENETRATION_FLOOR, *(f.max_deviation for f in (cs.concave, cs.convex)
-                                    if f is not None))
+def penetration_tolerance(analysis, allowed: float | None = None) -> tuple[float, str]:
+    """The penetration the verdict allows, mm, and the same in words for the verdict sentence.
+    ``allowed`` (mm, from ``[check] allowed_penetration``) where the designer set one; else the
+    largest distance of the exact conjugate points from the CS flank as built (the fitted
+    arcs and the bridge: a CS built so may cut into the swept tooth that far) plus
+    :data:`RESOLUTION`."""
+    if allowed is not None:
+        um = allowed * 1e3
+        if allowed < 0:
+            return allowed, (f"the clearance of {-um:g} um demanded ([check] "
+                             f"allowed_penetration = {um:g} um)")
+        return allowed, f"the tolerance {um:g} um set by [check] allowed_penetration = {um:g} um"
+    tol = analysis.flank_deviation + RESOLUTION
+    return tol, (f"the tolerance {tol * 1e3:.3f} um (the CS flank as built, from the exact "
+                 f"conjugate)")
 
 
 def where_text(design, tooth: int, theta: float, phi: float, flank: str) -> str:
@@ -92,13 +113,14 @@ def stage_sweep(ctx: CheckContext) -> SweepResult:
     ctx.say(f"  check: 2D sweep, {d.z1} teeth x {s.angles} WG angles x 2 flanks ...")
     sw = sweep(ctx.engine, s.angles)
     both = sw.both
-    tol_pen = penetration_tolerance(ctx.analysis.cs)
+    tol_pen, tol_text = penetration_tolerance(ctx.analysis, s.allowed_penetration)
     k = np.unravel_index(int(np.argmin(both)), both.shape)
     max_pen = float(max(0.0, -both.min()))
-    verdict = "pass" if max_pen <= tol_pen else "interference"
+    verdict = MESHES if -float(both.min()) <= tol_pen else INTERFERES
     ctx.say(f"  check: min clearance {both.min() * 1e3:.4f} um, max penetration "
             f"{max_pen * 1e3:.4f} um (tolerance {tol_pen * 1e3:.4f} um): {verdict}")
-    return SweepResult(sweep=sw, tolerance=tol_pen, worst_index=(int(k[0]), int(k[1])),
+    return SweepResult(sweep=sw, tolerance=tol_pen, tolerance_text=tol_text,
+                       worst_index=(int(k[0]), int(k[1])),
                        worst_flank="right" if sw.right[k] <= sw.left[k] else "left",
                        in_contact=(both <= s.contact_tol).sum(axis=0),
                        max_penetration=max_pen, verdict=verdict)
@@ -175,15 +197,16 @@ def coning_verdict(ctx: CheckContext) -> dict:
     secs = ctx.results.get("coning") or []
     if not secs:
         return {"verdict": "not run", "text": "coning sections not run", "in_verdict": False}
-    worst = max(secs, key=lambda c: c["max_penetration"])
-    bad = worst["max_penetration"] > r.tolerance
+    worst = min(secs, key=lambda c: c["min_clearance"])
+    bad = -worst["min_clearance"] > r.tolerance
     where = where_text(ctx.design, worst["worst_tooth"], worst["worst_theta"],
                        worst["worst_phi"], worst.get("worst_flank", "right"))
     text = (f"coning sections interfere: {worst['max_penetration'] * 1e3:.3f} um deep in the "
-            f"{worst['section']} section (w0 x {worst['factor']:.4f}) at {where}" if bad else
+            f"{worst['section']} section (w0 x {worst['factor']:.4f}) at {where}, beyond "
+            f"{r.tolerance_text}" if bad else
             f"coning sections mesh: worst penetration {worst['max_penetration'] * 1e3:.3f} um "
-            f"({worst['section']} section) within the tolerance {r.tolerance * 1e3:.3f} um")
-    return {"verdict": "interference" if bad else "pass", "text": text,
+            f"({worst['section']} section) within {r.tolerance_text}")
+    return {"verdict": INTERFERES if bad else MESHES, "text": text,
             "in_verdict": bool(ctx.settings.coning_in_verdict),
             "max_penetration": worst["max_penetration"], "section": worst["section"]}
 
@@ -204,15 +227,20 @@ def summary_section(ctx: CheckContext) -> dict:
     worst = {"tooth": int(sw.teeth[k[0]]), "theta": float(sw.theta[k[1]]),
              "phi": float(sw.phi[k]), "flank": r.worst_flank}
     where = where_text(ctx.design, worst["tooth"], worst["theta"], worst["phi"], worst["flank"])
-    design_text = (f"interferes: {r.max_penetration * 1e3:.3f} um deep at {where} (tolerance "
-                   f"{r.tolerance * 1e3:.3f} um)" if r.verdict == "interference" else
-                   f"meshes: smallest clearance {both.min() * 1e3:+.3f} um at {where}, within "
-                   f"the tolerance {r.tolerance * 1e3:.3f} um")
+    if r.verdict == MESHES:
+        design_text = (f"meshes: smallest clearance {both.min() * 1e3:+.3f} um at {where}, "
+                       f"within {r.tolerance_text}")
+    elif r.max_penetration > 0 and r.tolerance >= 0:
+        design_text = (f"interferes: {r.max_penetration * 1e3:.3f} um deep at {where}, beyond "
+                       f"{r.tolerance_text}")
+    else:
+        design_text = (f"interferes: smallest clearance {both.min() * 1e3:+.3f} um at {where}, "
+                       f"short of {r.tolerance_text}")
     cv = coning_verdict(ctx)
     verdict = r.verdict
     text = "The set " + design_text + "."
-    if cv["in_verdict"] and cv["verdict"] == "interference":
-        verdict = "interference"
+    if cv["in_verdict"] and cv["verdict"] == INTERFERES:
+        verdict = INTERFERES
         text = ("The set " + design_text + "; " + cv["text"] + ".")
     return {
         "verdict": verdict, "verdict_text": text, "rule": VERDICT_RULE,
@@ -226,8 +254,8 @@ def summary_section(ctx: CheckContext) -> dict:
                                "; the 3D check disagrees (see mesh_3d)"),
         "min_clearance": float(both.min()), "max_penetration": r.max_penetration,
         "penetration_tolerance": r.tolerance,
-        "penetration_tolerance_why": "largest deviation of the fitted CS arcs from the "
-                                     "exact conjugate points, at least 0.1 um",
+        "penetration_tolerance_why": (r.tolerance_text if ctx.settings.allowed_penetration
+                                      is not None else TOLERANCE_RULE.split(";")[0]),
         "worst": worst,
         "interfering_pairs": int((sw.right < 0).sum() + (sw.left < 0).sum()),
         "interfering_pairs_beyond_tolerance": int((sw.right < -r.tolerance).sum()
@@ -248,22 +276,67 @@ DEFINITIONS = {
 }
 
 
+def contact_section(analysis, quantities=None) -> tuple[list | None, list[str]]:
+    """Hertz pressure and film ratio per conjugate branch, and the warnings of the contact
+    quantities. Where no contact point has a finite pressure (no positive relative curvature
+    anywhere) there is no table (None) and a warning says so; any other failure is raised,
+    not hidden."""
+    if quantities is None:
+        from gearcad.engineering import contact
+
+        quantities = contact.contact_quantities(analysis)
+    summary = quantities.summary()
+    warnings = list(quantities.warnings)
+    if not summary:
+        warnings.append("no contact pressure: no contact point has a positive relative "
+                        "curvature, so the Hertz and film figures are left out")
+        return None, warnings
+    return summary, warnings
+
+
+def design_warnings(analysis, contact_warnings=()) -> list[str]:
+    """Every warning about a design, once each, in one list: the analysis (CS fit, flank
+    deviation, neutral length) and the contact quantities (Hertz). ``report.json``,
+    ``result.json``, the console and the report page all show this list."""
+    out = list(analysis.warnings)
+    out += [w for w in contact_warnings if w not in out]
+    return out
+
+
+def cautions(summary: dict, warnings: list[str]) -> list[str]:
+    """What a reader should heed beside a verdict that meshes: a coning section that
+    interferes outside the verdict, a 3D check that disagrees, and every warning. The report
+    page shows them in the verdict box (amber where the set meshes)."""
+    out = []
+    if summary["coning_verdict"] == INTERFERES and not summary["coning_in_verdict"]:
+        out.append(summary["coning_verdict_text"] + " (not in the verdict)")
+    if summary["mesh_3d"].startswith("disagrees"):
+        out.append("the 3D check " + summary["mesh_3d"])
+    return out + list(warnings)
+
+
 def report_dict(ctx: CheckContext) -> dict:
-    """The report as plain data (``report.json``): settings, summary, tables and the map."""
+    """The report as plain data (``report.json``): settings, summary, warnings, tables, the
+    map and the contact figures."""
     d, s, res = ctx.design, ctx.settings, ctx.results
     sw = res["sweep_2d"].sweep
     both = sw.both
     bl = res["backlash"]
     traj = res["trajectories"]
+    contact, contact_warnings = contact_section(ctx.analysis, ctx.contact)
+    warnings = design_warnings(ctx.analysis, contact_warnings)
+    summary = summary_section(ctx)
+    summary["cautions"] = cautions(summary, warnings)
     report = {
         "name": d.name, "cs_principle": s.cs_principle, "fs_motion": "exact",
         "units": {"length": "mm", "angle": "rad"},
         "settings": {"angles": s.angles, "teeth": int(d.z1), "contact_tol": s.contact_tol,
                      "tessellation": s.tessellation,
-                     "angles_3d": s.angles_3d if s.run_3d else None},
+                     "angles_3d": s.angles_3d if s.run_3d else None,
+                     "allowed_penetration": s.allowed_penetration},
         "definitions": dict(DEFINITIONS),
-        "summary": summary_section(ctx),
-        "warnings": list(ctx.analysis.warnings),
+        "summary": summary,
+        "warnings": warnings,
         "backlash": bl.table,
         "backlash_lobe": {k: [finite_or_none(x) for x in np.asarray(v, float)] for k, v in bl.lobe.items()
                           if k not in ("rotation_right", "rotation_left")},
@@ -279,6 +352,8 @@ def report_dict(ctx: CheckContext) -> dict:
                          "root_max_radius": float(max(np.hypot(*traj["E"].T).max(),
                                                       np.hypot(*traj["M"].T).max()))},
     }
+    if contact is not None:
+        report["contact"] = contact
     m3 = res.get("mesh_3d")
     if m3 is not None:
         report["mesh_3d"] = {k: v for k, v in m3.items()
@@ -327,9 +402,7 @@ def write_report(ctx: CheckContext, report: dict, out_dir,
                 res["trajectories"], outline, a.roots.xy, a.contact, tmp / "trajectories.png",
                 rep.trajectory_title(name, res["trajectories"], d.lobes)),
         }
-        contact = _contact_summary(a)
-        if contact is not None:
-            report["contact"] = contact
+        contact = report.get("contact")
         report["figures"] = {k: p.name for k, p in figs.items()}
         ctx.timings["report"] = time.perf_counter() - t
         report["timings_s"] = dict(ctx.timings)
@@ -350,8 +423,9 @@ def write_report(ctx: CheckContext, report: dict, out_dir,
 
 
 def prepare(design: Design, settings: CheckSettings, analysis=None,
-            progress: Callable[[str], None] | None = print) -> CheckContext:
-    """The context of a check: the analysis for the CS principle and the exact 2D engine."""
+            progress: Callable[[str], None] | None = print, contact=None) -> CheckContext:
+    """The context of a check: the analysis for the CS principle and the exact 2D engine.
+    ``contact``: the contact quantities of ``analysis`` where they are already had."""
     from gearcad.checks.clearance import ClearanceEngine
     from gearcad.core.analysis import analyze
     from gearcad.core.kinematics import make_kinematics
@@ -361,10 +435,11 @@ def prepare(design: Design, settings: CheckSettings, analysis=None,
     if analysis is None or analysis.principle != settings.cs_principle:
         say(f"  check: conjugate analysis for the CS ({settings.cs_principle}) ...")
         analysis = analyze(design, settings.cs_principle, "envelope", settings.samples)
+        contact = None                 # those were of another analysis
     kin = make_kinematics(design, "exact")
     engine = ClearanceEngine(analysis.profile, analysis.cs, kin)
     ctx = CheckContext(design=design, analysis=analysis, settings=settings, engine=engine,
-                       kinematics=kin, say=say)
+                       kinematics=kin, say=say, contact=contact)
     ctx.timings["setup"] = time.perf_counter() - t0
     return ctx
 
@@ -382,17 +457,21 @@ def check_all(design: Design, out_dir, angles: int | None = None, cs_principle: 
               tessellation: float | None = None, angles_3d: int | None = None,
               contact_tol: float | None = None, backlash_teeth: int | None = None,
               coning=None, cup_length: float | None = None, samples: int = 1001,
-              coning_in_verdict: bool | None = None) -> dict:
+              coning_in_verdict: bool | None = None,
+              settings: CheckSettings | None = None) -> dict:
     """All meshing checks of ``design`` into ``out_dir/check/``; returns the report dict
     (``report["paths"]`` lists the files written). ``coning``: None (template or the linear
     cup model), False (skip) or three w0 factors (front, middle, rear).
     ``coning_in_verdict``: the coning sections set the verdict too (None: the template's
-    ``[check] coning_in_verdict``, else false)."""
+    ``[check] coning_in_verdict``, else false). ``settings``: already resolved settings
+    (:func:`gearcad.checks.settings.resolve_settings`; the keywords before are then unused)."""
     t0 = time.perf_counter()
-    settings = resolve_settings(design, cs_principle, run_3d, samples, coning, angles=angles,
-                                angles_3d=angles_3d, tessellation=tessellation,
-                                contact_tol=contact_tol, backlash_teeth=backlash_teeth,
-                                cup_length=cup_length, coning_in_verdict=coning_in_verdict)
+    if settings is None:
+        settings = resolve_settings(design, cs_principle, run_3d, samples, coning,
+                                    angles=angles, angles_3d=angles_3d,
+                                    tessellation=tessellation, contact_tol=contact_tol,
+                                    backlash_teeth=backlash_teeth, cup_length=cup_length,
+                                    coning_in_verdict=coning_in_verdict)
     ctx, report = evaluate(design, settings, analysis, progress)
     write_report(ctx, report, out_dir)
     report["timings_s"]["total"] = time.perf_counter() - t0
@@ -400,26 +479,17 @@ def check_all(design: Design, out_dir, angles: int | None = None, cs_principle: 
 
 
 def evaluate(design: Design, settings: CheckSettings, analysis=None,
-             progress: Callable[[str], None] | None = print) -> tuple[CheckContext, dict]:
+             progress: Callable[[str], None] | None = print,
+             contact=None) -> tuple[CheckContext, dict]:
     """Run every stage; returns the context and the report as data (nothing written yet:
-    :func:`write_report` writes it)."""
+    :func:`write_report` writes it). ``contact``: the contact quantities of ``analysis``
+    where they are already had."""
     t0 = time.perf_counter()
-    ctx = run_stages(prepare(design, settings, analysis, progress))
+    ctx = run_stages(prepare(design, settings, analysis, progress, contact))
     report = report_dict(ctx)
     ctx.timings["total"] = time.perf_counter() - t0
     report["timings_s"] = dict(ctx.timings)
     return ctx, report
-
-
-def _contact_summary(analysis) -> list | None:
-    """Hertz pressure and film ratio per conjugate branch (None where they cannot be had)."""
-    from gearcad.engineering.contact import contact_quantities
-
-    try:
-        return contact_quantities(analysis).summary()
-    except (ValueError, KeyError, TypeError, ArithmeticError):
-        return None
-
 
 
 def verdict_lines(report: dict) -> list[str]:
@@ -431,11 +501,11 @@ def verdict_lines(report: dict) -> list[str]:
                + (" (enters the verdict)" if s["coning_in_verdict"] else
                   " (not in the verdict)" if s["coning_verdict"] != "not run" else ""))
     out.append(f"  3D check: {s['mesh_3d']}")
-    out.append(("VERDICT: interferes. " if s["verdict"] == "interference" else
+    out.append(("VERDICT: interferes. " if s["verdict"] == INTERFERES else
                 "VERDICT: meshes. ") + s["verdict_text"])
     return out
 
 
 def exit_status(report: dict) -> int:
     """0 when the set meshes, 3 when it interferes beyond the tolerance."""
-    return 3 if report["summary"]["verdict"] == "interference" else 0
+    return 3 if report["summary"]["verdict"] == INTERFERES else 0

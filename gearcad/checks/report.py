@@ -134,7 +134,7 @@ def plot_backlash(bl: dict, path: Path, title: str, table_teeth: int | None = No
 
 def map_limits(clearance: np.ndarray, tolerance: float, clear: float = 1e-3) -> tuple[float, float]:
     """Colour range (µm) of the clearance map: down to the deepest interference or twice the
-    fit tolerance, up to ``clear`` (mm, the contact tolerance) or as far as down, so the
+    tolerance, up to ``clear`` (mm, the contact tolerance) or as far as down, so the
     sub-micrometre structure around zero shows."""
     lo = max(2.0 * tolerance * UM, 1.3 * max(0.0, -float(np.min(clearance))) * UM, 0.05)
     return -lo, max(lo, clear * UM)
@@ -143,7 +143,7 @@ def map_limits(clearance: np.ndarray, tolerance: float, clear: float = 1e-3) -> 
 def figure_map(theta, teeth, clearance, title: str, tolerance: float = 0.0, worst=None,
                clear: float = 1e-3):
     """Clearance by tooth and WG angle on a diverging scale centred on 0 (red: interference,
-    blue: clear; clearances beyond the range in grey), the fit tolerance as a dashed contour
+    blue: clear; clearances beyond the range in grey), the tolerance as a dashed contour
     and a mark on the colour bar, the worst cell marked."""
     plt = _plt()
     from matplotlib.colors import TwoSlopeNorm
@@ -162,7 +162,7 @@ def figure_map(theta, teeth, clearance, title: str, tolerance: float = 0.0, wors
                  "out of mesh)")
     if tolerance > 0:
         cb.ax.axhline(-tolerance * UM, color="k", ls="--", lw=1.2)
-        cb.ax.text(1.6, -tolerance * UM, f" fit tol.\n -{tolerance * UM:.3f}", va="center",
+        cb.ax.text(1.6, -tolerance * UM, f" tolerance\n -{tolerance * UM:.3f}", va="center",
                    fontsize=7, transform=cb.ax.get_yaxis_transform())
     if worst is not None:
         i, j = worst
@@ -333,7 +333,7 @@ table.key td:first-child{white-space:nowrap}table.key td:last-child,table.key th
 table.inputs td:nth-child(3),table.inputs th:nth-child(3){border-left:2px solid #999;text-align:left}
 details{margin:0.6em 0;border:1px solid #ddd;border-radius:4px;padding:0.3em 0.7em}
 summary{cursor:pointer;font-weight:600}
-ul.warn li{color:#850}"""
+.verdict ul.reasons{font-size:0.75em;margin:0.4em 0 0 0;padding-left:1.3em}"""
 
 
 def micro(text: str) -> str:
@@ -341,17 +341,36 @@ def micro(text: str) -> str:
     return re.sub(r"(?<=[\d)]) ?um\b", " \u00b5m", str(text))
 
 
+def verdict_box(s: dict) -> tuple[str, str, str, list[str]]:
+    """(class, headline sentence, rule, reasons) of the verdict box from the summary. The
+    reasons are the summary's ``cautions`` (a coning section that interferes outside the
+    verdict, a 3D check that disagrees, every warning), or, for a summary without them, made
+    here from the coning and 3D verdicts. Amber exactly where the set meshes and there is a
+    reason, and the box lists it: never green beside numbers that say otherwise, never amber
+    without saying why."""
+    cls, text, rule = _verdict(s)
+    why = s.get("cautions")
+    if why is None:
+        why = []
+        if s.get("coning_verdict") == "interferes":
+            why.append(str(s.get("coning_verdict_text") or "a coning section interferes"))
+        if "disagree" in str(s.get("mesh_3d", "")):
+            why.append("the 3D check " + str(s["mesh_3d"]))
+    why = [micro(w if isinstance(w, str) else w.get("text", w)) for w in why]
+    if cls == "ok" and why:
+        cls = "warn"
+    return cls, text, rule, why
+
+
 def _verdict(s: dict) -> tuple[str, str, str]:
     """(class, headline sentence, rule) from the summary, tolerant of reports without a
-    ``rule`` (then the sentence is made here from the numbers). Amber where the verdict passes
-    but a coning section interferes or the 3D check disagrees: never green beside numbers that
-    say otherwise."""
+    ``rule`` (then the sentence is made here from the numbers). Amber where the set meshes
+    but a coning section interferes or the 3D check disagrees."""
     v = str(s.get("verdict", ""))
-    ok = v in ("pass", "meshes", "ok")
-    cls = "ok" if ok else ("warn" if v in ("marginal", "warning", "unconfirmed") else "bad")
-    if ok and (s.get("coning_verdict") == "interference"
-               or "disagree" in str(s.get("mesh_3d", ""))
-               or s.get("interfering_pairs_beyond_tolerance", 0)):
+    ok = v == "meshes"
+    cls = "ok" if ok else "bad"
+    if ok and (s.get("coning_verdict") == "interferes"
+               or "disagree" in str(s.get("mesh_3d", ""))):
         cls = "warn"
     rule = str(s.get("rule", "") or "")
     text = str(s.get("verdict_text") or v)
@@ -365,13 +384,12 @@ def _verdict(s: dict) -> tuple[str, str, str]:
                    f"{s['min_clearance'] * UM:.3f} {MU} ({where})."
         elif ok:
             text = (f"Meshes: the deepest penetration, {pen:.3f} {MU} at {where}, is within "
-                    f"the fit tolerance of {tol:.3f} {MU}.")
+                    f"the tolerance of {tol:.3f} {MU}.")
         else:
-            text = (f"Interference: {pen:.3f} {MU} deep at {where}, beyond the fit tolerance "
+            text = (f"Interferes: {pen:.3f} {MU} deep at {where}, beyond the tolerance "
                     f"of {tol:.3f} {MU}.")
-        rule = (f"the design meshes when no FS tooth penetrates the CS by more than the fitted "
-                f"CS arcs' largest deviation from the exact conjugate ({tol:.3f} {MU}), "
-                f"over every tooth and WG angle of the 2D check")
+        rule = (f"the design meshes when no FS tooth penetrates the CS by more than the "
+                f"tolerance ({tol:.3f} {MU}), over every tooth and WG angle of the 2D check")
     return cls, micro(text), micro(rule)
 
 
@@ -405,7 +423,7 @@ def design_rows(design) -> list:
             [f"radial deformation w0 [{MU}]", _fmt(design.w0, UM, 1)],
             ["neutral radius r_m [mm]", _fmt(design.r_m)]]
     names = {"ha": "addendum ha [mm]", "h": "tooth height h [mm]",
-             "ds": "rim half-thickness ds [mm]", "rho_a": "convex arc radius rho_a [mm]",
+             "ds": "distance from the neutral line to the root line ds [mm]", "rho_a": "convex arc radius rho_a [mm]",
              "rho_f": "concave arc radius rho_f [mm]", "la": "convex centre la [mm]",
              "Xa": "convex centre Xa [mm]", "lf": "concave centre lf [mm]",
              "Xf": "concave centre Xf [mm]", "hl": "common tangent hl [mm]"}
@@ -419,7 +437,7 @@ def key_rows(report: dict, contact: list | None) -> list:
     s = report["summary"]
     rows = [[f"minimum clearance [{MU}]",
              f"{_fmt(s['min_clearance'], UM, 3)} at {_where(s)}"],
-            [f"fit tolerance (allowed penetration) [{MU}]",
+            [f"tolerance (allowed penetration) [{MU}]",
              _fmt(s["penetration_tolerance"], UM, 3)]]
     bl = report.get("backlash_lobe")
     if bl and bl.get("tooth"):
@@ -492,9 +510,15 @@ def plain_reason(r: dict, m3: dict) -> str:
     return (f"2D within \u00b1{band:.3f} {MU} of zero: the mesh facets decide")
 
 
+#: the page's sections (h2) in the order it shows them, after the verdict box, the verdict's
+#: parts and its rule (docs/guide.md describes the page in this order)
+PAGE_SECTIONS = ("Key figures", "Design inputs", "Figures", "Details")
+
+
 def write_html(path: Path, report: dict, figures: dict[str, Path], design=None,
                contact: list | None = None, captions: dict | None = None) -> Path:
-    """The report page: the verdict first, key figures, design inputs, figures, details."""
+    """The report page: the verdict box (with every reason it is amber), the verdict's parts
+    and rule, then :data:`PAGE_SECTIONS`."""
     parts = (_head_sections(report, design, contact) + _figure_sections(figures, captions)
              + _detail_sections(report) + ["</body></html>"])
     return outputs.write_text(path, "\n".join(parts))
@@ -502,24 +526,23 @@ def write_html(path: Path, report: dict, figures: dict[str, Path], design=None,
 
 def _head_sections(report: dict, design=None, contact: list | None = None) -> list[str]:
     s = report["summary"]
-    cls, verdict, rule = _verdict(s)
+    if "cautions" not in s and report.get("warnings"):   # a summary made without them
+        s = {**s, "cautions": verdict_box(s)[3] + list(report["warnings"])}
+    cls, verdict, rule, why = verdict_box(s)
     name = html.escape(report["name"])
     parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
              f"<meta name='viewport' content='width=device-width, initial-scale=1'>"
              f"<title>gearcad check: {name}</title><style>{CSS}</style></head><body>",
              f"<h1>Meshing check: {name}</h1>",
-             f"<div class='verdict {cls}' id='verdict'>{html.escape(verdict)}</div>"]
+             f"<div class='verdict {cls}' id='verdict'>{html.escape(verdict)}"
+             + ("<ul class='reasons'>" + "".join(f"<li>{html.escape(w)}</li>" for w in why)
+                + "</ul>" if why else "") + "</div>"]
     lines = verdict_lines(s)
     if lines:
         parts.append("<ul class='verdicts'>" + "".join(f"<li>{html.escape(x)}</li>"
                                                        for x in lines) + "</ul>")
     if rule:
         parts.append(f"<p><b>Rule:</b> {html.escape(rule)}</p>")
-    warnings = list(report.get("warnings") or [])
-    if warnings:
-        parts.append("<ul class='warn'>" + "".join(
-            f"<li>{html.escape(micro(w if isinstance(w, str) else w.get('text', w)))}</li>"
-            for w in warnings) + "</ul>")
     parts.append(f"<p>CS from the <b>{html.escape(report['cs_principle'])}</b> principle; the FS "
                  f"moves by the exact kinematics. {report['settings']['angles']} WG angles over "
                  f"one lobe period, {report['settings']['teeth']} teeth, both flanks. Lengths in "
@@ -556,13 +579,13 @@ def _detail_sections(report: dict) -> list[str]:
     parts.append(_details("Summary numbers", _table(["quantity", "value"], [
         [f"minimum clearance [{MU}]", _fmt(s["min_clearance"], UM)],
         [f"maximum penetration [{MU}]", _fmt(s["max_penetration"], UM)],
-        [f"fit tolerance [{MU}] (fitted CS arcs' largest deviation from the exact conjugate)",
+        [f"tolerance [{MU}] ({html.escape(micro(s.get('penetration_tolerance_why', '')))})",
          _fmt(s["penetration_tolerance"], UM)],
         ["where", _where(s)],
         ["(tooth, WG angle, flank) cells with any penetration",
-         f"{s['interfering_pairs']} (all within the fit tolerance)"
+         f"{s['interfering_pairs']} (all within the tolerance)"
          if s.get("interfering_pairs_beyond_tolerance", 1) == 0 else str(s["interfering_pairs"])],
-        ["cells with penetration beyond the fit tolerance",
+        ["cells with penetration beyond the tolerance",
          str(s.get("interfering_pairs_beyond_tolerance", "&ndash;"))]])))
     parts.append(_details("Backlash per tooth, WG still (teeth from the major axis)",
                           "<p>Normal clearance: minimum distance of the flank to the CS. "
@@ -600,7 +623,7 @@ FIGURE_TITLES = {
     "backlash": "backlash per tooth with the WG still: working flank (linear, teeth in mesh) "
                 "and idle flank",
     "interference_map": "clearance by tooth and WG angle, diverging scale centred on 0 "
-                        "(red: penetration), fit tolerance dashed, worst cell circled",
+                        "(red: penetration), tolerance dashed, worst cell circled",
     "trajectories": "paths of the tip corners and the tooth origin in the CS frame, with the "
                     "conjugate points",
     "contact": "teeth in contact against the WG angle",

@@ -29,37 +29,62 @@ class CheckSettings:
     run_3d: bool = True
     samples: int = 1001
     coning_in_verdict: bool = False
+    #: mm: the penetration the verdict allows, from ``[check] allowed_penetration`` (um);
+    #: None: the CS flank's deviation as built (:func:`gearcad.checks.pipeline.penetration_tolerance`)
+    allowed_penetration: float | None = None
+
+
+def backlash_teeth_limit(design: Design) -> int:
+    """The most teeth the backlash table holds: teeth 0 .. z1/(2 lobes) from the major axis
+    (the backlash is computed over one lobe; the other half mirrors it)."""
+    return design.z1 // (2 * design.lobes) + 1
 
 
 def resolve_settings(design: Design, cs_principle: str = "exact", run_3d: bool = True,
-                     samples: int = 1001, coning=None, **given) -> CheckSettings:
-    """``given``: the CLI or API values (None: not given). ``coning``: None (template or the
-    linear cup model), False (skip) or three w0 factors (front, middle, rear)."""
+                     samples: int = 1001, coning=None, flags: dict | None = None,
+                     **given) -> CheckSettings:
+    """``given``: the CLI or API values (None: not given), as the ``[check]`` keys (units
+    included: ``allowed_penetration`` in um). ``coning``: None (template or the linear cup
+    model), False (skip) or three w0 factors (front, middle, rear). ``flags``: the name of
+    each given value in an error message (the CLI's flags; else ``check.<key>``)."""
     tpl = (design.parts or {}).get("check", {}) or {}
-    opt = {}
+    opt, names = {}, {}
     for k, v in CHECK_DEFAULTS.items():
         g = given.get(k)
         opt[k] = g if g is not None else (tpl.get(k) if tpl.get(k) is not None else v)
+        names[k] = (flags or {}).get(k, f"check.{k}") if g is not None else f"check.{k}"
+    bad = given.keys() - CHECK_DEFAULTS.keys()
+    if bad:
+        raise DesignError(f"{sorted(bad)[0]}: unknown check setting (known: "
+                          + ", ".join(CHECK_DEFAULTS) + ")")
     f = tuple(coning) if isinstance(coning, (tuple, list)) else None
     if f is None and any(tpl.get(f"coning_{s}") is not None for s in ("front", "middle", "rear")):
         f = tuple(tpl.get(f"coning_{s}") or 1.0 for s in ("front", "middle", "rear"))
     if coning is False:
         opt["coning"] = False
     if opt["angles"] < 3:
-        raise DesignError(f"check.angles = {opt['angles']}: must be >= 3")
+        raise DesignError(f"{names['angles']} = {opt['angles']}: must be >= 3")
     if opt["angles_3d"] < 1:
-        raise DesignError(f"check.angles_3d = {opt['angles_3d']}: must be >= 1")
+        raise DesignError(f"{names['angles_3d']} = {opt['angles_3d']}: must be >= 1")
     if not opt["tessellation"] > 0 or opt["tessellation"] > 0.01:
-        raise DesignError(f"check.tessellation = {opt['tessellation']}: must lie in (0, 0.01] mm")
+        raise DesignError(f"{names['tessellation']} = {opt['tessellation']}: must lie in "
+                          f"(0, 0.01] mm")
     if not opt["contact_tol"] > 0:
-        raise DesignError(f"check.contact_tol = {opt['contact_tol']}: must be > 0")
-    if not 1 <= opt["backlash_teeth"] <= design.z1 // 2:
-        raise DesignError(f"check.backlash_teeth = {opt['backlash_teeth']}: must lie in "
-                          f"[1, {design.z1 // 2}]")
+        raise DesignError(f"{names['contact_tol']} = {opt['contact_tol']}: must be > 0 mm")
+    most = backlash_teeth_limit(design)
+    if not 1 <= opt["backlash_teeth"] <= most:
+        raise DesignError(f"{names['backlash_teeth']} = {opt['backlash_teeth']}: must lie in "
+                          f"[1, {most}] (teeth 0 to z1/(2 lobes) = {most - 1} from the major "
+                          f"axis)")
     if f is not None and (len(f) != 3 or min(f) <= 0 or max(f) > 2):
         raise DesignError(f"check.coning = {f}: three w0 factors in (0, 2]")
     if opt["cup_length"] is not None and opt["cup_length"] <= 0:
-        raise DesignError(f"check.cup_length = {opt['cup_length']}: must be > 0")
+        raise DesignError(f"{names['cup_length']} = {opt['cup_length']}: must be > 0 mm")
+    allowed = opt["allowed_penetration"]
+    if allowed is not None and not (isinstance(allowed, (int, float))
+                                    and -100.0 <= allowed <= 100.0):
+        raise DesignError(f"{names['allowed_penetration']} = {allowed!r}: must lie in "
+                          f"[-100, 100] um")
     if cs_principle not in PRINCIPLES:
         raise DesignError(f"cs_principle = {cs_principle!r}: must be 'exact' or 'approximate'")
     return CheckSettings(angles=opt["angles"], angles_3d=opt["angles_3d"],
@@ -67,4 +92,5 @@ def resolve_settings(design: Design, cs_principle: str = "exact", run_3d: bool =
                          backlash_teeth=opt["backlash_teeth"], coning=bool(opt["coning"]),
                          coning_factors=f, cup_length=opt["cup_length"],
                          cs_principle=cs_principle, run_3d=run_3d, samples=samples,
-                         coning_in_verdict=bool(opt["coning_in_verdict"]))
+                         coning_in_verdict=bool(opt["coning_in_verdict"]),
+                         allowed_penetration=None if allowed is None else float(allowed) * 1e-3)

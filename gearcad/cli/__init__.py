@@ -31,7 +31,8 @@ COMMANDS = {
     "run": ("gearcad.cli.run", "the main job: analysis, solids and checks into <out>/<name>/"),
     "family": ("gearcad.cli.family", "a whole gear family from a family template, in parallel"),
     "sensitivity": ("gearcad.cli.sensitivity", "how the CS flank moves with the tooth tolerances"),
-    "render": ("gearcad.cli.render", "a shaded PNG of STL meshes (documentation, quick looks)"),
+    "render": ("gearcad.cli.render", "a shaded PNG of STL, STEP or glTF files (documentation, "
+                                     "quick looks)"),
 }
 
 #: optional layers: a command that needs one that is missing says which, in one line
@@ -46,6 +47,25 @@ EPILOG = ("Units: mm and rad inside; degrees only where a key or flag says so (_
 #: the longest error line printed (a message quoting a hostile value stays readable)
 MAX_MESSAGE = 400
 
+#: what every error line starts with, whatever failed (a flag, a key, a file, a missing package)
+ERROR_PREFIX = "gearcad: error: "
+
+
+def error_line(message) -> str:
+    """The one line an error is reported in on stderr."""
+    return ERROR_PREFIX + one_line(message)
+
+
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows a default only where there is one: not for flags (``store_true``) nor for
+    options whose default is "not given" (None: the template's key or a derived value,
+    which the help text names)."""
+
+    def _get_help_string(self, action):
+        if action.default is None or action.default is False or action.nargs == 0:
+            return action.help
+        return super()._get_help_string(action)
+
 
 class Terminated(KeyboardInterrupt):
     """SIGTERM arrived: unwound like Ctrl-C, so every writer cleans up, then exit 143."""
@@ -55,7 +75,8 @@ class _Parser(argparse.ArgumentParser):
     """argparse that reports a bad flag in one line (no usage block), exit 2."""
 
     def error(self, message):
-        self.exit(2, f"{self.prog}: error: {one_line(message)}\n")
+        command = " ".join(self.prog.split()[1:])     # "check" in "gearcad check"
+        self.exit(2, error_line(f"{command}: {message}" if command else message) + "\n")
 
 
 def one_line(text) -> str:
@@ -113,16 +134,18 @@ def positive(text: str) -> float:
 positive.__name__ = "number"
 
 
-def add_pipeline_arguments(p: argparse.ArgumentParser) -> None:
-    """The main-job options that ``run`` and ``family`` share."""
+def add_pipeline_arguments(p: argparse.ArgumentParser, angles_default: int | None = 181) -> None:
+    """The main-job options that ``run`` and ``family`` share. ``angles_default`` None: the
+    template's ``[check] angles`` decides (``run``)."""
     p.add_argument("--principle", choices=("exact", "approximate"), default="exact",
                    help="principle of the CS design (the checks always move the FS exactly)")
     p.add_argument("--samples", type=count(11, 200000), default=1001, metavar="N",
                    help="profile samples along the arc length s")
     p.add_argument("--formats", default="step,stl,dxf",
                    help="solid export formats, comma-separated subset of step,stl,dxf")
-    p.add_argument("--angles", type=count(3, 100000), default=181, metavar="N",
-                   help="WG angles per lobe in the 2D sweep")
+    p.add_argument("--angles", type=count(3, 100000), default=angles_default, metavar="N",
+                   help="WG angles per lobe in the 2D sweep" + (
+                       " (template [check] angles, else 181)" if angles_default is None else ""))
     p.add_argument("--no-3d", action="store_true", help="skip the 3D trimesh/FCL check")
     p.add_argument("--skip-build", action="store_true", help="no solids")
     p.add_argument("--skip-check", action="store_true", help="no meshing checks")
@@ -147,13 +170,13 @@ def _parser() -> argparse.ArgumentParser:
         prog="gearcad", epilog=EPILOG,
         description="gearcad: harmonic drive gears with double-circular-arc teeth: exact "
                     "conjugate CS tooth, solids, meshing checks.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        formatter_class=HelpFormatter)
     p.add_argument("--version", action="version", version=f"gearcad {version()}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND",
                            title="commands", parser_class=_Parser)
     for name, (module, helptext) in COMMANDS.items():
         sp = sub.add_parser(name, help=helptext, description=helptext, epilog=EPILOG,
-                            formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                            formatter_class=HelpFormatter)
         try:
             mod = importlib.import_module(module)
         except ModuleNotFoundError as exc:  # an optional layer is not installed
@@ -183,8 +206,8 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:   # a bad flag (one line already printed), --help, --version
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     if getattr(args, "_missing_dep", None):
-        print(f"gearcad {args.command}: needs the package {args._missing_dep!r}; "
-              f"install with: pip install 'gearcad[all]'", file=sys.stderr)
+        print(error_line(f"{args.command} needs the package {args._missing_dep!r}; "
+                         f"install with: pip install 'gearcad[all]'"), file=sys.stderr)
         return 2
     in_main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main else None
@@ -199,14 +222,14 @@ def _run(args) -> int:
     try:
         return int(args._run(args) or 0)
     except GearcadError as exc:
-        print(f"gearcad: error: {one_line(exc)}", file=sys.stderr)
+        print(error_line(exc), file=sys.stderr)
         _write_status(exc)
         return 2
     except ModuleNotFoundError as exc:
         if (exc.name or "").split(".")[0] not in OPTIONAL:
             raise
-        print(f"gearcad {args.command}: needs the package {exc.name!r}; install with: "
-              f"pip install 'gearcad[all]'", file=sys.stderr)
+        print(error_line(f"{args.command} needs the package {exc.name!r}; install with: "
+                         f"pip install 'gearcad[all]'"), file=sys.stderr)
         return 2
     except Terminated:
         print("gearcad: terminated", file=sys.stderr)
@@ -221,5 +244,5 @@ def _run(args) -> int:
         return 0
     except OSError as exc:   # the system refused a read or a write: permissions, disk full
         where = f" {exc.filename!r}:" if exc.filename else ""
-        print(f"gearcad: error:{where} {one_line(exc.strerror or exc)}", file=sys.stderr)
+        print(error_line(f"{where.strip()} {exc.strerror or exc}".strip()), file=sys.stderr)
         return 2

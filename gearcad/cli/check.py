@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 
 from gearcad.checks.pipeline import check_all, exit_status, verdict_lines
+from gearcad.checks.settings import resolve_settings
 from gearcad.cli import count, number, positive
 from gearcad.files import outputs
 from gearcad.files.templates import load_design
@@ -16,9 +17,15 @@ from gearcad.core.errors import DesignError
 
 
 EXIT_NOTE = ("Exit status: 0 the set meshes; 3 it interferes beyond the penetration tolerance "
-             "(the fitted CS arcs' deviation from the exact conjugate, at least 0.1 um; coning "
-             "sections count with --coning-verdict); 2 bad input or a failed solve/build; "
-             "130 interrupted. The last line printed is the verdict, its depth and where.")
+             "(the CS flank as built from the exact conjugate, or [check] "
+             "allowed_penetration; coning sections count with --coning-verdict); 2 bad input "
+             "or a failed solve/build; 130 interrupted; 143 terminated. The last line printed "
+             "is the verdict, its depth and where.")
+
+#: the flag of each check setting, for the one-line error about a bad value
+FLAGS = {"angles": "--angles", "angles_3d": "--angles-3d", "tessellation": "--tessellation",
+         "contact_tol": "--contact-tol", "backlash_teeth": "--backlash-teeth",
+         "cup_length": "--cup-length", "coning_in_verdict": "--coning-verdict"}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -40,7 +47,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--contact-tol", type=positive, default=None, metavar="MM",
                    help="clearance counted as contact, mm (else 0.001)")
     p.add_argument("--backlash-teeth", type=count(1), default=None, metavar="N",
-                   help="teeth from the major axis in the backlash table (else 10)")
+                   help="teeth from the major axis in the backlash table, at most "
+                        "z1/(2 lobes) + 1 (template [check] backlash_teeth, else 10)")
     p.add_argument("--coning", type=number(0.0, 2.0, lo_open=True), nargs=3, default=None,
                    metavar=("FRONT", "MIDDLE", "REAR"),
                    help="w0 factors of the coning sections (else the linear cup model)")
@@ -57,15 +65,14 @@ def run(args) -> int:
     design = load_design(args.template)
     if args.samples < 11:
         raise DesignError(f"--samples = {args.samples}: must be at least 11")
+    settings = resolve_settings(
+        design, args.cs_principle, not args.no_3d, args.samples,
+        False if args.no_coning else (tuple(args.coning) if args.coning else None), FLAGS,
+        angles=args.angles, angles_3d=args.angles_3d, tessellation=args.tessellation,
+        contact_tol=args.contact_tol, backlash_teeth=args.backlash_teeth,
+        cup_length=args.cup_length, coning_in_verdict=args.coning_verdict)
     with outputs.design_output(args.out, design.name) as out_dir:
-        report = check_all(design, out_dir, angles=args.angles,
-                           cs_principle=args.cs_principle, run_3d=not args.no_3d,
-                           tessellation=args.tessellation, angles_3d=args.angles_3d,
-                           contact_tol=args.contact_tol, backlash_teeth=args.backlash_teeth,
-                           coning=False if args.no_coning else
-                           (tuple(args.coning) if args.coning else None),
-                           cup_length=args.cup_length, samples=args.samples,
-                           coning_in_verdict=args.coning_verdict)
+        report = check_all(design, out_dir, settings=settings)
     for line in verdict_lines(report):
         print(line, flush=True)
     return exit_status(report)

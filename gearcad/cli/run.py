@@ -26,7 +26,7 @@ from gearcad.files.templates import load_design
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("template", help="TOML design template")
     p.add_argument("--out", default="out", metavar="DIR", help="output root; writes DIR/<name>/")
-    add_pipeline_arguments(p)
+    add_pipeline_arguments(p, angles_default=None)
     p.add_argument("--derive-offsets", action="store_true",
                    help="derive lf and Xf so that the profile is exactly G1")
     p.add_argument("--coning-verdict", action="store_true", default=None,

@@ -64,6 +64,12 @@ class ConjugateAnalysis:
         return out
 
     @property
+    def flank_deviation(self) -> float:
+        """Largest distance of the exact conjugate points from the CS flank as built (arcs
+        and bridge), mm (:attr:`gearcad.core.cs_flank.CSFlank.flank_deviation`)."""
+        return self.cs.flank_deviation
+
+    @property
     def warnings(self) -> list[str]:
         """Everything the user should see about this analysis: the CS fit (few points,
         ill-conditioned, flank deviation above 1 um) and a neutral-length mismatch above a

@@ -60,7 +60,10 @@ class CSFlank:
 
     @cached_property
     def flank_deviation(self) -> float:
-        """Largest distance of the exact contact points from the fitted flank chain, mm."""
+        """Largest distance of the exact contact points from the flank as built, mm: the chain
+        of :meth:`flank_chain` (the concave arc, the bridge where there is one, the convex arc,
+        each between its end points), not the full fitted circles. The meshing verdict's
+        default tolerance."""
         return float(np.max(np.min([p.distance(self.exact_points) for p in self.flank_chain()],
                                    axis=0)))
 
@@ -70,7 +73,9 @@ class CSFlank:
         dev = self.flank_deviation
         if dev > FLANK_DEVIATION_WARN:
             out.append(f"the fitted CS flank is {dev * 1e3:.2f} um from the exact conjugate "
-                       f"(over {FLANK_DEVIATION_WARN * 1e3:.0f} um): consider the exact-spline CS")
+                       f"(over {FLANK_DEVIATION_WARN * 1e3:.0f} um): consider "
+                       f"circular_spline.exact_spline = true (CS flanks as splines through the "
+                       f"exact conjugate points)")
         for name, fit in (("concave", self.concave), ("convex", self.convex)):
             if fit is not None and fit.n_points < 10:
                 out.append(f"the CS {name} arc is fitted to only {fit.n_points} contact points")
@@ -223,8 +228,8 @@ def build_cs_flank(concave_pts, convex_pts, exact_pts, root_radius, tip_radius,
             kind = "common tangent"
             if gap > max_gap:
                 raise SolveError(f"CS flank: the fitted concave and convex arcs miss each other by"
-                                 f" {gap * 1e3:.3f} um, limit circular_spline.max_arc_gap = "
-                                 f"{max_gap * 1e3:.3f} um")
+                                 f" {gap * 1e3:.3f} um ({gap:.6g} mm), limit "
+                                 f"circular_spline.max_arc_gap = {max_gap:g} mm")
         bottom = convex_pts[np.argmin(np.hypot(*convex_pts.T))]
         if float(np.hypot(*p_start)) <= tip_radius:
             # the convex arc would start below the tip circle (the flank would fold back up):

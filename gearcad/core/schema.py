@@ -76,7 +76,8 @@ DESIGN_SECTIONS: dict[str, dict[str, Key]] = {
     "tooth": {
         "ha": Key(float, check=positive, doc="addendum, mm"),
         "h": Key(float, check=positive, doc="whole depth, mm"),
-        "ds": Key(float, check=positive, doc="neutral line to root line, mm"),
+        "ds": Key(float, check=positive,
+                  doc="distance from the neutral line to the root line, mm"),
         "rho_a": Key(float, check=positive, doc="convex arc radius, mm"),
         "rho_f": Key(float, check=positive, doc="concave arc radius, mm"),
         "la": Key(float, doc="convex centre offset along x1, mm"),
@@ -169,7 +170,7 @@ PART_SECTIONS: dict[str, dict[str, Key]] = {
 # meshing-check settings (the CLI flags override them)
 CHECK_DEFAULTS = {"angles": 181, "angles_3d": 37, "tessellation": 2e-5, "contact_tol": 1e-3,
                   "backlash_teeth": 10, "coning": True, "cup_length": None,
-                  "coning_in_verdict": False}
+                  "coning_in_verdict": False, "allowed_penetration": None}
 
 CHECK_SECTION: dict[str, Key] = {
     "angles": Key(int, required=False, default=None, check=between(3, 100000),
@@ -195,6 +196,11 @@ CHECK_SECTION: dict[str, Key] = {
                       doc="diaphragm to the open end of the cup, mm (coning model)"),
     "coning_in_verdict": Key(bool, required=False, default=None,
                              doc="the coning sections set the exit status too (default false)"),
+    "allowed_penetration": Key(float, required=False, default=None,
+                               check=between(-100.0, 100.0),
+                               doc="penetration the verdict allows, um (default: the CS flank "
+                                   "as built, arcs and bridge, from the exact conjugate points, "
+                                   "plus 1 nm; negative: a clearance demanded)"),
 }
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import errno
 import json
+import math
 import os
 import re
 import secrets
@@ -175,7 +176,30 @@ def write_text(path: str | Path, text: str) -> Path:
 
 
 def write_json(path: str | Path, data) -> Path:
-    return write_text(path, json.dumps(data, indent=2, default=json_default) + "\n")
+    """``data`` as strict JSON (RFC 8259), written atomically. JSON has no NaN or Infinity: a
+    number that is not finite (a backlash where no CS flank faces the tooth, an infinite
+    radius of a flat contact) is written as ``null``; numpy arrays and scalars and paths as
+    their plain values."""
+    return write_text(path, json.dumps(finite_json(data), indent=2, allow_nan=False,
+                                       default=json_default) + "\n")
+
+
+def finite_json(o):
+    """``o`` with every non-finite float (Python or numpy, in dicts, lists, tuples and arrays)
+    replaced by None; everything else as it is."""
+    import numpy as np
+
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, dict):
+        return {k: finite_json(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [finite_json(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return finite_json(o.tolist())
+    if isinstance(o, np.floating):
+        return finite_json(float(o))
+    return o
 
 
 def json_default(o):

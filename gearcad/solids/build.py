@@ -12,7 +12,6 @@ import math
 import os
 import shutil
 import time
-import tomllib
 from contextlib import contextmanager
 from dataclasses import asdict
 from pathlib import Path
@@ -91,16 +90,15 @@ def design_record(design, analysis, dims, solids, checks, files, stl_tol, timing
     tooth = asdict(design.tooth)
     tooth["delta_L_deg"] = math.degrees(design.tooth.delta_L)
     tooth["hf"] = design.tooth.hf
-    template = None
-    if design.source and Path(design.source).is_file():
-        template = tomllib.loads(Path(design.source).read_text(encoding="utf-8"))
     cs = analysis.cs
     solids = {n: solids[n] for n in PART_NAMES}
     return {
         "name": design.name,
         "units": {"length": "mm", "angle": "rad (keys ending _deg: degrees)"},
         "inputs": {
-            "template_path": design.source, "template": template,
+            # the design's own template (a variant made with Design.replace differs from the
+            # file it came from, which template_path names)
+            "template_path": design.source, "template": design.to_dict(),
             "module": design.module, "z1": design.z1, "z2": design.z2, "model": design.model,
             "lobes": design.lobes, "w0": design.w0,
             "preserve_neutral_length": design.preserve_neutral_length, "tooth": tooth,
