@@ -3,7 +3,7 @@
 Each FS tooth is placed as a rigid body by the exact kinematics (docs/theory.md section 3) at
 its undeformed position ``phi_i = 2 pi i / z1`` on the deformed neutral curve; neighbouring
 teeth are joined at the root by a circular arc through the placed mid-point of the root arc;
-the bore is the deformed neutral curve offset inward by the rim half-thickness ``ds`` (the same
+the bore is the deformed neutral curve offset inward by ``ds`` (the same
 curve the WG bearing's outer ring is built to). The result is the toothed rim (z = 0 .. face
 width) as one valid solid, in mesh with the CS and around the cam and bearing, which are already
 built in place (major axis along +y).

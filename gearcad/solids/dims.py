@@ -70,7 +70,7 @@ class WaveGeneratorDims:
     bearing_section: float
     bore_diameter: float
     bearing_ring: bool
-    offset_fs_bore: float    # ds: neutral curve -> FS bore (rim half-thickness)
+    offset_fs_bore: float    # ds: neutral curve -> FS bore (the same as neutral line -> root line)
     cam_offset: float        # ds + bearing_section: neutral curve -> cam
     cam_min_radius: float    # smallest radius of the cam profile (minor axis)
     cam_max_radius: float

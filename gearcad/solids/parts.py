@@ -277,8 +277,8 @@ def cam_outline(model, offset: float, tol: float = CAM_TOLERANCE):
 
 
 class WaveGeneratorCam(BasePartObject):
-    """The elliptical cam: the deformed neutral curve offset inward by the rim half-thickness
-    (ds) and the bearing's radial section, as G1 arcs within 1 um of the exact offset curve
+    """The elliptical cam: the deformed neutral curve offset inward by ``ds`` (where the FS
+    bore lies) and the bearing's radial section, as G1 arcs within 1 um of the exact offset curve
     (no splines, so the cam mesh and STEP stay light), with a central bore; extruded once by
     the WG width (z = 0 .. width). Major axis along +y."""
 
