@@ -32,3 +32,19 @@ def test_defaults_never_refuse(design):
     assert cs.tip_radius >= cs.fs_root_path_radius + TIP_MARGIN * design.module - 1e-12
     assert cs.root_radius == pytest.approx(cs.fs_tip_path_radius + design.root_clearance)
     assert cs.tip_radius < cs.root_radius
+
+
+@pytest.mark.parametrize("design", random_designs(3, seed=5), ids=lambda d: d.name)
+def test_the_coning_model_sees_the_face_width_and_length_the_solids_are_built_with(design):
+    """One set of part defaults: the coning sections are placed on the flexspline the solid
+    layer builds (a template without ``face_width`` and ``length``, and one with them)."""
+    from gearcad.checks.coning import coning_factors
+    from gearcad.core.profile import ToothProfile
+    from gearcad.solids.dims import flexspline_dims
+
+    for parts in ({}, {"face_width": 0.07 * 2 * design.r_p1, "length": 0.7 * 2 * design.r_p1}):
+        d = design.replace(flexspline=parts) if parts else design
+        fs = flexspline_dims(d, ToothProfile.from_design(d))
+        L, b = fs.length, fs.face_width
+        assert coning_factors(d) == pytest.approx((L / (L - b / 2), 1.0, (L - b) / (L - b / 2)),
+                                                  rel=1e-15)

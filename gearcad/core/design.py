@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from gearcad.core.errors import DesignError
-from gearcad.core.schema import SECTIONS, Key
+from gearcad.core.schema import FS_FACE_WIDTH_PER_D1, FS_LENGTH_PER_D1, SECTIONS, Key
 
 def all_sections() -> dict[str, dict[str, Key]]:
     return SECTIONS
@@ -322,12 +322,6 @@ def check_name(name: Any, where: str = "name") -> str:
             else repr(name[:57]) + "..."
         raise DesignError(f"{where} = {shown}: a name must be {NAME_LIMIT}")
     return name
-
-
-#: the flexspline's axial dimensions when the template leaves them out, as fractions of the
-#: pitch diameter d1 (the solids, the coning model and the checks all take them from here)
-FS_FACE_WIDTH_PER_D1 = 0.1
-FS_LENGTH_PER_D1 = 0.6
 
 
 def flexspline_axial(design: Design) -> tuple[float, float]:

@@ -109,19 +109,26 @@ DESIGN_SECTIONS: dict[str, dict[str, Key]] = {
 # part dimensions (the solid layer)
 _P = dict(required=False, default=None, check=positive)
 
+#: the flexspline's axial dimensions when the template leaves them out, as fractions of the
+#: pitch diameter d1 (the solids, the coning model and the checks all take them from here,
+#: through :func:`gearcad.core.design.flexspline_axial`)
+FS_FACE_WIDTH_PER_D1 = 0.1
+FS_LENGTH_PER_D1 = 0.6
+
 PART_SECTIONS: dict[str, dict[str, Key]] = {
     "flexspline": {
         "type": Key(str, required=False, default="cup", check=one_of("cup", "hat"),
                     doc="'cup' (diaphragm and hub inside the wall) or 'hat' (diaphragm turned "
                         "outward into a flange)"),
         "face_width": Key(float, **_P,
-                          doc="face width b of the toothed rim, mm (default 0.1 * pitch diameter)"),
+                          doc=f"face width b of the toothed rim, mm (default {FS_FACE_WIDTH_PER_D1:g} "
+                              "* pitch diameter)"),
         "wall_thickness": Key(float, **_P,
                               doc="thin cylindrical wall, mm (default 0.6 * rim thickness; must be "
                                   "below the rim thickness, root radius - bore radius)"),
         "length": Key(float, **_P,
                       doc="axial length from the open end to the outer face of the diaphragm, mm "
-                          "(default 0.6 d1)"),
+                          f"(default {FS_LENGTH_PER_D1:g} d1)"),
         "fillet_radius": Key(float, **_P,
                              doc="fillet from the wall into the diaphragm (the fatigue-critical "
                                  "inner fillet), mm (default 0.06 d1)"),
