@@ -1,0 +1,416 @@
+"""Mesh check of the built parts over the face width (docs/theory.md section 6, "Mesh check
+of the built parts").
+
+The FS and the CS are taken **as built**: the B-rep solids of :mod:`gearcad.solids` (the ones
+written to the STEP files, whatever the CS flank) or solids read from STEP files
+(:mod:`gearcad.checks.parts_input`). Around FS tooth 0 and CS spaces -1 .. 1 their tooth faces
+are tessellated (:mod:`gearcad.checks.part_sections`) and cut at the axial sections. In each
+section:
+
+- every FS vertex is moved by the FS deformation field of that section: the cup's coning
+  scales ``w0`` along the face width (the linear model of :mod:`gearcad.checks.coning`, the
+  factor interpolated linearly between front, middle and rear), and the exact kinematics of
+  that ``w0`` places the vertex. A vertex of the tooth (within the polar angle of the root
+  point D of the design, about the tooth axis) rides with the tooth: the radial and tangential
+  displacement of the neutral curve at the tooth axis and the rotation of its normal, applied
+  rigidly (the teeth ride on the neutral curve as rigid bodies, section 6). A vertex of the
+  root between two teeth rides with the rim: the neutral point at its own undeformed angle,
+  offset along the deformed normal by the vertex's height above the neutral circle, at the
+  same instant;
+- the clearance of each flank of the tooth at each position ``phi`` on the lobe comes from
+  the two section polylines (:mod:`gearcad.checks.polyline_distance`): their distance where
+  they do not cross, minus the depth of the deepest vertex of one inside the other where they
+  do. Positions are those of the check's teeth at its WG angles (tooth ``i`` at WG turn
+  ``theta`` stands at ``phi = 2 pi i / z1 + (z2/z1) theta``, reduced to the lobe); each
+  distinct position is computed once.
+
+The **band**: each section polyline lies within its mesh's deflection of the part's section
+(the deformed rim polylines within that times the rim's change of curvature), so a mesh
+clearance differs from the exact clearance of the same two parts by at most the sum, the band
+(:attr:`PartsCheck.band`, at most 0.1 um at the default deflection).
+
+The OCP imports are local (the tessellation); the rest is numpy.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from gearcad.checks import part_sections as PS
+from gearcad.checks.clearance import tooth_period, wg_angles
+from gearcad.checks.coning import coning_factors
+from gearcad.checks.polyline_distance import (_segment_pairs, block_deviation, blocks,
+                                              signed_distance_blocked)
+from gearcad.core.kinematics import ExactKinematics
+
+#: default number of axial sections: front (open end of the cup), middle and rear
+LEVELS = 3
+#: default WG angles over one lobe period of the tooth pattern
+ANGLES = 37
+#: coarse blocks of the distance filter (segments)
+BLOCK = 8
+#: mm: the band the default deflection must keep
+MAX_BAND = 1e-4
+
+
+@dataclass(frozen=True)
+class Worst:
+    """Where the mesh check found its smallest clearance."""
+
+    section: str
+    z: float               # mm from the open end (front)
+    tooth: int
+    flank: str             # "right" or "left"
+    theta: float           # WG turn relative to the CS, rad
+    phi: float             # the tooth's undeformed position on the lobe, rad
+    clearance: float       # mm (negative: interference)
+
+    @property
+    def depth(self) -> float:
+        """Penetration depth, mm (0 where clear)."""
+        return max(0.0, -self.clearance)
+
+
+@dataclass(frozen=True)
+class PartsCheck:
+    """Result of :func:`check_parts`. Arrays are (sections, teeth, angles) unless noted."""
+
+    sections: tuple[str, ...]
+    z: tuple[float, ...]             # mm from the front (the open end of the cup)
+    factors: tuple[float, ...]       # w0 factor of each section
+    coning: bool
+    teeth: np.ndarray                # (teeth,)
+    theta: np.ndarray                # (angles,) rad
+    phi: np.ndarray                  # (teeth, angles) reduced positions, rad
+    right: np.ndarray                # signed clearance of the right flank, mm
+    left: np.ndarray
+    band: float                      # mm
+    deflection: dict                 # {"flexspline": mm, "circular_spline": mm}
+    sources: dict                    # {"flexspline": "built" | path, ...}
+    time_s: float
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def both(self) -> np.ndarray:
+        return np.minimum(self.right, self.left)
+
+    @property
+    def min_clearance(self) -> tuple[float, ...]:
+        """Smallest clearance of each section, mm."""
+        return tuple(float(x) for x in self.both.min(axis=(1, 2)))
+
+    @property
+    def worst(self) -> Worst:
+        b = self.both
+        s, i, j = np.unravel_index(int(np.argmin(b)), b.shape)
+        flank = "right" if self.right[s, i, j] <= self.left[s, i, j] else "left"
+        return Worst(section=self.sections[s], z=self.z[s], tooth=int(self.teeth[i]),
+                     flank=flank, theta=float(self.theta[j]), phi=float(self.phi[i, j]),
+                     clearance=float(b[s, i, j]))
+
+    def section_summary(self) -> list[dict]:
+        out = []
+        for s, name in enumerate(self.sections):
+            b = self.both[s]
+            i, j = np.unravel_index(int(np.argmin(b)), b.shape)
+            out.append({"section": name, "z": self.z[s], "factor": self.factors[s],
+                        "min_clearance": float(b.min()),
+                        "max_penetration": float(max(0.0, -b.min())),
+                        "worst_tooth": int(self.teeth[i]),
+                        "worst_theta": float(self.theta[j]),
+                        "worst_flank": "right" if self.right[s, i, j] <= self.left[s, i, j]
+                        else "left",
+                        "interfering_pairs": int((b < 0).sum())})
+        return out
+
+    def sentence(self) -> str:
+        w = self.worst
+        where = (f"{w.section} section (z = {w.z:.3g} mm), tooth {w.tooth}, {w.flank} flank, "
+                 f"WG angle {math.degrees(w.theta):.3f} deg")
+        if w.clearance < 0:
+            return (f"the built parts interfere by {w.depth * 1e3:.2f} um at the {where} "
+                    f"(band {self.band * 1e3:.3f} um)")
+        return (f"the built parts mesh: least clearance {w.clearance * 1e3:.2f} um at the "
+                f"{where} (band {self.band * 1e3:.3f} um)")
+
+
+# ---------------------------------------------------------------------------------------------
+# the parts' sections
+
+
+@dataclass(frozen=True)
+class PartSections:
+    """The section polylines of the FS tooth (S1 of tooth 0, ordered from the right end M to
+    the left end M', material on the left) and of the CS window (S2 of space 0, from -x to
+    +x), per section, with the meshes' deflections."""
+
+    z: tuple[float, ...]
+    fs: tuple[np.ndarray, ...]
+    cs: tuple[np.ndarray, ...]
+    fs_deflection: float
+    cs_deflection: float
+    face_width: float
+    front: float                     # z of the front end of the teeth, mm
+
+
+def _drop_collinear(line: np.ndarray, tol: float = 1e-10) -> np.ndarray:
+    """Remove repeated vertices and vertices within ``tol`` of the chord of their neighbours
+    (the cuts of a prism's diagonal mesh edges lie on its chords): the same polyline."""
+    keep = np.r_[True, np.hypot(*np.diff(line, axis=0).T) > 1e-12]
+    line = line[keep]
+    out = [line[0]]
+    for k in range(1, len(line) - 1):
+        a, b, c = out[-1], line[k], line[k + 1]
+        d = c - a
+        n = math.hypot(d[0], d[1])
+        if n > 0 and abs(d[0] * (b[1] - a[1]) - d[1] * (b[0] - a[0])) / n < tol \
+                and 0 < (b - a) @ d < n * n:
+            continue
+        out.append(b)
+    out.append(line[-1])
+    return np.array(out)
+
+
+def part_sections(design, fs_shape, cs_shape, r_fs: tuple[float, float],
+                  r_cs: tuple[float, float], levels: int = LEVELS,
+                  deflection: float = PS.DEFLECTION) -> PartSections:
+    """Tessellate the two solids where the teeth meet and cut them at ``levels`` sections
+    evenly spaced over the common face width, front to rear. ``r_fs``, ``r_cs``: the radial
+    bands (root and tip radii) of the design's teeth."""
+    z1, z2 = design.z1, design.z2
+    h = design.tooth.h
+    half_fs = math.pi / z1
+    half_cs = 1.75 * 2 * math.pi / z2
+    fm = PS.local_mesh(fs_shape, half_fs * 1.05, r_fs[0] - 0.25 * h, r_fs[1] + 0.25 * h,
+                       deflection, what="flexspline")
+    cm = PS.local_mesh(cs_shape, half_cs * 1.05, r_cs[0] - 0.25 * h, r_cs[1] + 0.25 * h,
+                       deflection, what="circular spline")
+    lo = max(fm.z_range[0], cm.z_range[0])
+    hi = min(fm.z_range[1], cm.z_range[1])
+    if hi - lo < 1e-3:
+        raise ValueError("the flexspline and circular spline teeth do not overlap along z")
+    zs = np.linspace(lo, hi, max(1, levels)) if levels > 1 else np.array([0.5 * (lo + hi)])
+    fs_lines, cs_lines = [], []
+    for z in zs:
+        zc = min(max(z, lo + PS.END_INSET), hi - PS.END_INSET)
+        f = PS.split_at_axis(PS.clip_window(PS.section(fm, zc, "flexspline"), half_fs))
+        f = _drop_collinear(f)[::-1] - [0.0, design.r_m]       # M -> M', S1 of tooth 0
+        c = _drop_collinear(PS.clip_window(PS.section(cm, zc, "circular spline"),
+                                           1.6 * 2 * math.pi / z2))
+        fs_lines.append(f)
+        cs_lines.append(c)
+    return PartSections(z=tuple(float(z - lo) for z in zs), fs=tuple(fs_lines),
+                        cs=tuple(cs_lines), fs_deflection=fm.deflection,
+                        cs_deflection=cm.deflection, face_width=float(hi - lo), front=lo)
+
+
+# ---------------------------------------------------------------------------------------------
+# the deformation field
+
+
+class FSField:
+    """The FS deformation field of one section (``w0`` times ``factor``) on the vertices of
+    the FS tooth section (module docstring)."""
+
+    def __init__(self, design, profile, factor: float, line_s1: np.ndarray):
+        d = replace(design, w0=design.w0 * factor) if factor != 1.0 else design
+        self.kin = ExactKinematics(d)
+        self.design = d
+        self.line = line_s1
+        x, y = line_s1[:, 0], line_s1[:, 1] + design.r_m
+        g = np.arctan2(x, y)
+        g_d = math.atan2(profile.D[0], profile.D[1] + design.r_m)
+        self.rim = np.abs(g) > g_d + 1e-12
+        self.g = g[self.rim]
+        self.h = np.hypot(x, y)[self.rim] - design.r_m
+        self.axis = int(np.flatnonzero(x == 0.0)[0]) if np.any(x == 0.0) else \
+            int(np.argmin(np.abs(x)))
+
+    def poses(self, phi):
+        return self.kin.pose(self.kin.phi1_of_phi(np.asarray(phi, float)))
+
+    def place(self, phi: np.ndarray) -> np.ndarray:
+        """Deformed vertices in S2 of the tooth's CS space, (B, n, 2)."""
+        phi = np.asarray(phi, float)
+        pose = self.poses(phi)
+        out = np.moveaxis(pose.place(self.line), 0, 1)             # (B, n, 2)
+        if self.rim.any():
+            B, k = phi.size, self.g.size
+            pv = self.poses((phi[:, None] + self.g[None, :]).ravel())
+            h = np.broadcast_to(self.h, (B, k)).ravel()
+            px = pv.o2[0] + h * np.sin(pv.psi)
+            py = pv.o2[1] + h * np.cos(pv.psi)
+            dl = np.broadcast_to(self.design.z1 / self.design.z2 * self.g, (B, k)).ravel()
+            c, s = np.cos(dl), np.sin(dl)
+            rim = np.stack([px * c + py * s, -px * s + py * c], -1).reshape(B, k, 2)
+            out[:, self.rim] = rim
+        return out
+
+    def curvature_factor(self) -> float:
+        """Bound of how much the rim's curvature grows under the deformation (the sagitta of
+        its chords grows by the same factor)."""
+        n, w, r = self.design.lobes, self.design.w0, self.design.r_m
+        return 1.0 + (n * n - 1) * w / max(r - w, 1e-9)
+
+
+# ---------------------------------------------------------------------------------------------
+# the clearances
+
+
+def _block_bounds(f: np.ndarray, c: np.ndarray, K: int):
+    """Coarse bounds between the blocks of polylines ``f`` (B, n+1, 2) and the shared ``c``:
+    per f block and per c block the least lower bound of the distance to the other polyline
+    (B, nf), (B, nc), the upper bound of the pose (B,), and the block starts."""
+    fs, cs = blocks(f, K), blocks(c, K)
+    ef = block_deviation(f, fs)
+    ec = block_deviation(c, cs)
+    dc = _segment_pairs(f[:, fs[:-1], None], f[:, fs[1:], None], c[None, None, cs[:-1]],
+                        c[None, None, cs[1:]])
+    slack = ef[:, :, None] + ec[None, None, :]
+    low = np.maximum(dc - slack, 0.0)
+    return low.min(axis=2), low.min(axis=1), (dc + slack).min(axis=(1, 2)), fs, cs
+
+
+def _selected(starts: np.ndarray, need: np.ndarray):
+    """(row, vertex) pairs of the vertices of the needed blocks ``need`` (B, nb) bool."""
+    bi, ji = np.nonzero(need)
+    K = int(np.max(np.diff(starts)))
+    vtx = starts[ji][:, None] + np.arange(K + 1)[None]
+    ok = vtx <= starts[ji + 1][:, None]
+    rows = np.broadcast_to(bi[:, None], vtx.shape)[ok]
+    return rows, vtx[ok]
+
+
+def _side_clearance(placed: np.ndarray, axis: int, cs_line: np.ndarray):
+    """Signed clearance of the right (vertices 0 .. axis) and left (axis .. end) side of the
+    placed FS polylines (B, n, 2) against the CS polyline: (right (B,), left (B,)).
+
+    Per side: the least signed distance of its vertices to the CS, and of the CS vertices in
+    the tooth's sector whose nearest FS point lies on that side to the FS. Only the vertices
+    of blocks that can hold the least value are measured: blocks whose lower bound lies within
+    the pose's upper bound, and blocks lying wholly inside the other part (tested at their
+    first vertex); every other block lies wholly outside, farther than that bound."""
+    B, n = placed.shape[:2]
+    out = []
+    g_cs = PS.polar(cs_line)
+    g_r = PS.polar(placed[:, 0])
+    g_l = PS.polar(placed[:, -1])
+    for right, part in ((True, placed[:, :axis + 1]), (False, placed[:, axis:])):
+        lf, lc, ub, fs, cs = _block_bounds(part, cs_line, BLOCK)
+        # FS blocks: near, or wholly inside the CS (first vertex inside)
+        first, _ = signed_distance_blocked(np.ascontiguousarray(part[:, fs[:-1]]), cs_line,
+                                           BLOCK)
+        need = (lf <= ub[:, None]) | (first < 0)
+        rows, vtx = _selected(fs, need)
+        best = np.full(B, np.inf)
+        if rows.size:
+            sd, _ = signed_distance_blocked(part[rows, vtx][:, None], cs_line, BLOCK)
+            np.minimum.at(best, rows, sd[:, 0])
+        # CS blocks: near, or wholly inside the FS tooth; measured against the whole tooth
+        cfirst, _ = signed_distance_blocked(
+            np.ascontiguousarray(np.broadcast_to(cs_line[cs[:-1]], (B, len(cs) - 1, 2))),
+            placed, BLOCK)
+        need = (lc <= ub[:, None]) | (cfirst < 0)
+        rows, vtx = _selected(cs, need)
+        if rows.size:
+            sd, seg = signed_distance_blocked(cs_line[vtx][:, None], placed, BLOCK, rows=rows)
+            sd, seg = sd[:, 0], seg[:, 0]
+            mine = seg < axis if right else seg >= axis
+            g = g_cs[vtx]
+            inside = (g >= g_l[rows]) & (g <= g_r[rows]) & mine
+            np.minimum.at(best, rows[inside], sd[inside])
+        out.append(best)
+    return out[0], out[1]
+
+
+def check_sections(design, profile, sec: PartSections, factors, angles: int = ANGLES,
+                   teeth=None) -> tuple:
+    """Clearances of every section: (right, left) arrays (sections, teeth, angles), the
+    teeth, WG angles and reduced positions."""
+    d = design
+    teeth = np.arange(d.z1) if teeth is None else np.asarray(teeth)
+    theta = wg_angles(d, angles)
+    period = 2 * math.pi / d.lobes
+    red = lambda p: (p + period / 2) % period - period / 2  # noqa: E731
+    phi = red(2 * math.pi * teeth[:, None] / d.z1 + d.z2 / d.z1 * theta[None, :])
+    classes = np.arange(tooth_period(d))
+    cls_phi = red(2 * math.pi * classes[:, None] / d.z1 + d.z2 / d.z1 * theta[None, :])
+    inv = teeth % tooth_period(d)
+    R = np.empty((len(sec.z), len(teeth), len(theta)))
+    L = np.empty_like(R)
+    flat = cls_phi.ravel()
+    for s, z in enumerate(sec.z):
+        fld = FSField(d, profile, float(factors[s]), sec.fs[s])
+        placed = fld.place(flat)
+        r, l_ = _side_clearance(placed, fld.axis, sec.cs[s])
+        R[s] = r.reshape(cls_phi.shape)[inv]
+        L[s] = l_.reshape(cls_phi.shape)[inv]
+    return R, L, teeth, theta, phi
+
+
+def section_factors(design, sec: PartSections, coning: bool = True, factors=None,
+                    cup_length: float | None = None) -> tuple[float, ...]:
+    """The w0 factor at each section: 1 without coning; else the (front, middle, rear)
+    factors (default: the linear cup model of :func:`gearcad.checks.coning.coning_factors`
+    with the face width of the parts) interpolated linearly along the face width."""
+    if not coning:
+        return tuple(1.0 for _ in sec.z)
+    f = tuple(factors) if factors is not None else \
+        coning_factors(design, cup_length=cup_length, face_width=sec.face_width)
+    u = np.asarray(sec.z) / sec.face_width
+    return tuple(float(x) for x in np.interp(u, [0.0, 0.5, 1.0], f))
+
+
+def section_names(n: int) -> tuple[str, ...]:
+    if n == 1:
+        return ("middle",)
+    if n == 3:
+        return ("front", "middle", "rear")
+    names = [f"z{k}" for k in range(n)]
+    names[0], names[-1] = "front", "rear"
+    if n % 2:
+        names[n // 2] = "middle"
+    return tuple(names)
+
+
+def check_parts(analysis, fs_part, cs_part, levels: int = LEVELS, angles: int = ANGLES,
+                coning: bool = True, factors=None, cup_length: float | None = None,
+                deflection: float = PS.DEFLECTION, teeth=None, sources=None) -> PartsCheck:
+    """The mesh check of the parts as built (module docstring).
+
+    ``fs_part``, ``cs_part``: build123d parts or OCP shapes (the solids of
+    :func:`gearcad.solids.parts.build_parts`, or :func:`gearcad.checks.parts_input.read_part`).
+    ``levels`` axial sections evenly spaced from the front (open end) to the rear of the
+    common face width; ``coning`` False takes the nominal ``w0`` in every section; ``factors``
+    (front, middle, rear) replace the linear cup model."""
+    t0 = time.perf_counter()
+    d, prof, cs = analysis.design, analysis.profile, analysis.cs
+    from gearcad.solids.dims import part_dims
+
+    dims = part_dims(d, analysis)
+    sec = part_sections(d, _shape(fs_part), _shape(cs_part),
+                        (dims.flexspline.r_root, dims.flexspline.r_tip),
+                        (cs.tip_radius, cs.root_radius), levels, deflection)
+    t1 = time.perf_counter()
+    f = section_factors(d, sec, coning, factors, cup_length)
+    R, L, teeth, theta, phi = check_sections(d, prof, sec, f, angles, teeth)
+    t2 = time.perf_counter()
+    grow = FSField(d, prof, max(f), sec.fs[0]).curvature_factor()
+    band = sec.fs_deflection * grow + sec.cs_deflection
+    return PartsCheck(sections=section_names(len(sec.z)), z=sec.z, factors=f,
+                      coning=bool(coning), teeth=teeth, theta=theta, phi=phi, right=R, left=L,
+                      band=float(band),
+                      deflection={"flexspline": sec.fs_deflection,
+                                  "circular_spline": sec.cs_deflection},
+                      sources=dict(sources or {"flexspline": "built",
+                                               "circular_spline": "built"}),
+                      time_s=time.perf_counter() - t0,
+                      timings={"tessellation_s": t1 - t0, "clearance_s": t2 - t1})
+
+
+def _shape(part):
+    return getattr(part, "wrapped", part)
