@@ -179,7 +179,8 @@ def part_sections(design, fs_shape, cs_shape, r_fs: tuple[float, float],
                   r_cs: tuple[float, float], levels: int = LEVELS,
                   deflection: float = PS.DEFLECTION) -> PartSections:
     """Tessellate the two solids where the teeth meet and cut them at ``levels`` sections
-    evenly spaced over the common face width, front to rear. ``r_fs``, ``r_cs``: the radial
+    evenly spaced over the common face width, front to rear (or at the given fractions of
+    the face width from the front, a sequence). ``r_fs``, ``r_cs``: the radial
     bands (root and tip radii) of the design's teeth."""
     z1, z2 = design.z1, design.z2
     h = design.tooth.h
@@ -193,7 +194,11 @@ def part_sections(design, fs_shape, cs_shape, r_fs: tuple[float, float],
     hi = min(fm.z_range[1], cm.z_range[1])
     if hi - lo < 1e-3:
         raise ValueError("the flexspline and circular spline teeth do not overlap along z")
-    zs = np.linspace(lo, hi, max(1, levels)) if levels > 1 else np.array([0.5 * (lo + hi)])
+    if np.ndim(levels):
+        u = np.clip(np.asarray(levels, float), 0.0, 1.0)     # fractions front -> rear
+    else:
+        u = np.linspace(0.0, 1.0, levels) if levels > 1 else np.array([0.5])
+    zs = lo + u * (hi - lo)
     fs_lines, cs_lines = [], []
     for z in zs:
         zc = min(max(z, lo + PS.END_INSET), hi - PS.END_INSET)
@@ -401,7 +406,9 @@ def check_parts(analysis, fs_part, cs_part, levels: int = LEVELS, angles: int = 
     t2 = time.perf_counter()
     grow = FSField(d, prof, max(f), sec.fs[0]).curvature_factor()
     band = sec.fs_deflection * grow + sec.cs_deflection
-    return PartsCheck(sections=section_names(len(sec.z)), z=sec.z, factors=f,
+    names = section_names(len(sec.z)) if not np.ndim(levels) else \
+        tuple(f"z{z:.3g}" for z in sec.z)
+    return PartsCheck(sections=names, z=sec.z, factors=f,
                       coning=bool(coning), teeth=teeth, theta=theta, phi=phi, right=R, left=L,
                       band=float(band),
                       deflection={"flexspline": sec.fs_deflection,

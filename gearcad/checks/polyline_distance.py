@@ -109,21 +109,14 @@ def signed_distance_blocked(p: np.ndarray, v: np.ndarray, K: int = 8,
     points, an index into ``v`` (B', S+1, 2) (default: row ``b`` of ``v``, or the one shared
     polyline)."""
     v = np.asarray(v, float)
-    if rows is not None:
-        out = np.empty(p.shape[:2])
-        seg = np.empty(p.shape[:2], dtype=np.int64)
-        rows = np.asarray(rows)
-        step = max(1, chunk // max(1, p.shape[1] * v.shape[1]))
-        for lo in range(0, len(rows), step):
-            sl = slice(lo, min(len(rows), lo + step))
-            out[sl], seg[sl] = signed_distance_blocked(p[sl], v[rows[sl]], K, chunk)
-        return out, seg
-    shared = v.ndim == 2
-    vv = v[None] if shared else v
+    vv = v[None] if v.ndim == 2 else v
     B, N = p.shape[:2]
+    if rows is None:
+        rows = np.zeros(B, np.int64) if v.ndim == 2 else np.arange(B)
+    rows = np.asarray(rows)
     starts = blocks(vv, K)
     nb = len(starts) - 1
-    e = block_deviation(vv, starts)                                  # (1|B, nb)
+    e = block_deviation(vv, starts)                                  # (B', nb)
     ca, cb = vv[:, starts[:-1]], vv[:, starts[1:]]
     cd = cb - ca
     cl2 = cd[..., 0] ** 2 + cd[..., 1] ** 2
@@ -141,15 +134,13 @@ def signed_distance_blocked(p: np.ndarray, v: np.ndarray, K: int = 8,
     for lo in range(0, B, step):
         sl = slice(lo, min(B, lo + step))
         m = sl.stop - sl.start
-        bs = slice(0, 1) if shared else sl
-        d2c, _ = _point_segment(p[sl, :, None, :], ca[bs, None], cd[bs, None], cinv[bs, None])
+        rs = rows[sl]
+        d2c, _ = _point_segment(p[sl, :, None, :], ca[rs, None], cd[rs, None], cinv[rs, None])
         dc = np.sqrt(d2c)                                            # (m, N, nb)
-        eb = e[bs, None, :]
+        eb = e[rs, None, :]
         ub = (dc + eb).min(axis=-1, keepdims=True)
         bi, ni, ji = np.nonzero(dc - eb <= ub)
-        gi = bi if not shared else np.zeros_like(bi)                 # polyline row
-        if not shared:
-            gi = bi + lo
+        gi = rs[bi]
         k = starts[ji][:, None] + np.arange(Kmax)[None]              # (P, Kmax) segments
         valid = k < starts[ji + 1][:, None]
         k = np.minimum(k, S - 1)
