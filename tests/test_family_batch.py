@@ -89,7 +89,8 @@ def test_sweep_family_reports_the_invalid_member(pool_run):
     assert {k: v["status"] for k, v in summary.items()} == \
         {k: v["status"] for k, v in rows.items()}
     assert (root / "family.png").read_bytes()[:4] == b"\x89PNG"
-    assert f"of 7 OK" in r.stdout.splitlines()[-1]
+    assert " of 7 mesh (" in r.stdout.splitlines()[-1] and ", 1 failed (1 INVALID_INPUT)" \
+        in r.stdout.splitlines()[-1]
 
 
 def test_member_templates_rerun_alone(pool_run):

@@ -243,7 +243,9 @@ def test_sigterm_in_the_middle_of_a_family_leaves_the_root_as_it_was(small, tmp_
     before = tree(root)
     proc = gearcad("family", fam, "--out", root, "--jobs", "1", "--skip-build", "--no-3d",
                    "--samples", "201")
-    wait_for(proc, root, "fam/a/analysis.json")          # member a is in its checks
+    # member a is in its checks, in its scratch folder (a member folder is moved into the
+    # family folder only once complete)
+    wait_for(proc, root, "fam/.a.stage.gearcad-*.tmp/a/analysis.json")
     proc.send_signal(signal.SIGTERM)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 143, err

@@ -5,18 +5,25 @@ or a runaway member cannot take the batch down. Both executors take the same job
 back the same outcomes (return code, log, failure tag, time); the runner turns outcomes into
 records and the manifest, so both give the same output tree.
 
-* :class:`ProcessPool` runs ``--jobs`` members at a time on this machine, each writing
-  straight into the output tree.
+* :class:`ProcessPool` runs ``--jobs`` members at a time on this machine, each into a
+  scratch folder of its own in the output root.
 * :class:`DaskCluster` submits each member as a task to a ``dask.distributed`` scheduler
   (``tcp://HOST:PORT``) or to a ``LocalCluster`` it starts on the loopback interface
   (``local:N``). A worker runs the member into a scratch folder of its own and sends the
-  member's files back with the outcome; the client writes them into the output tree. Workers
+  member's files back with the outcome; the client stages them beside the output tree. Workers
   thus need gearcad installed (the same version) but no shared file system, and the output
-  tree, resume and the manifest work exactly as with the process pool.
+  tree, resume and the manifest work exactly as with the process pool. An interrupt cancels
+  the member tasks; a worker stops a member whose task was cancelled. Task keys name the client
+  and the output root, so clients sharing a scheduler never share a member's task.
+
+Either way a member's new folder is complete before the runner moves it into the output tree
+(its earlier folder set aside and dropped only then); a member that fails, times out or is
+interrupted leaves its earlier folder as it was.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -33,6 +40,8 @@ from typing import Callable, Iterable, Iterator
 #: the progress lines of ``gearcad run`` that name a stage ("[2/3] solids ...", "check: ...")
 _STAGE = re.compile(r"^\s*(\[\d+/\d+\]\s.*?|\w[\w ]*: .*?)\s*\.\.\.\s*$")
 STAGE_TOPIC = "gearcad-family-stage"
+#: member files whose text may name the folder they were written in
+TEXT_SUFFIXES = (".json", ".html", ".txt", ".csv", ".log", ".svg")
 _LIVE: set = set()            # member processes running now (stopped when the batch is)
 _LIVE_LOCK = threading.Lock()
 
@@ -121,9 +130,11 @@ def kill_tree(proc: subprocess.Popen) -> None:
 
 
 def run_command(cmd: list[str], timeout: float, on_line: Callable[[str], None] | None = None,
-                env: dict | None = None) -> dict:
+                env: dict | None = None, should_stop: Callable[[], bool] | None = None) -> dict:
     """Run ``cmd`` with its output read line by line; stop it (kill) after ``timeout`` s.
-    Returns ``rc``, ``log`` (stdout and stderr, interleaved), ``timed_out``, ``seconds``."""
+    ``should_stop``, polled twice a second, asks the command to stop (SIGTERM, so that it
+    cleans up, and a kill after a grace period): its task was cancelled. Returns ``rc``,
+    ``log`` (stdout and stderr, interleaved), ``timed_out``, ``cancelled``, ``seconds``."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             errors="replace", env=env, stdin=subprocess.DEVNULL)
@@ -142,12 +153,24 @@ def run_command(cmd: list[str], timeout: float, on_line: Callable[[str], None] |
 
     reader = threading.Thread(target=read, daemon=True)
     reader.start()
-    timed_out = False
+    timed_out = cancelled = False
+    deadline = time.monotonic() + timeout
     try:
-        proc.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        timed_out = True
-        kill_tree(proc)
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                timed_out = True
+                kill_tree(proc)
+                break
+            try:
+                proc.wait(timeout=min(left, 0.5) if should_stop is not None else left)
+                break
+            except subprocess.TimeoutExpired:
+                pass
+            if should_stop is not None and _asks_to_stop(should_stop):
+                cancelled = True
+                _stop(proc, grace=10.0)
+                break
     except BaseException:   # interrupted: the batch stops its members (stop_all)
         if proc.poll() is None:
             try:
@@ -160,30 +183,92 @@ def run_command(cmd: list[str], timeout: float, on_line: Callable[[str], None] |
             _LIVE.discard(proc)
     reader.join(timeout=5)
     return {"rc": proc.returncode, "log": "".join(lines), "timed_out": timed_out,
-            "seconds": time.perf_counter() - t0}
+            "cancelled": cancelled, "seconds": time.perf_counter() - t0}
 
 
-def _run_job(job: dict, out_root: Path, on_line) -> dict:
-    """One member into ``out_root`` (its template written there first)."""
-    toml_path = out_root / f"{job['name']}.toml"
+def _asks_to_stop(should_stop: Callable[[], bool]) -> bool:
+    try:
+        return bool(should_stop())
+    except Exception:  # noqa: BLE001 - a failing probe does not stop a member
+        return False
+
+
+def _stop(proc: subprocess.Popen, grace: float) -> None:
+    """SIGTERM (the member puts its folder back), a kill of its tree after ``grace`` s."""
+    try:
+        proc.terminate()
+        proc.wait(timeout=grace)
+    except subprocess.TimeoutExpired:
+        kill_tree(proc)
+    except OSError:
+        pass
+
+
+def rewrite_paths(folder: Path, src: str, dst: str) -> None:
+    """In the text files below ``folder``, the paths that name ``src`` name ``dst`` instead
+    (plain and as JSON writes them): a member run in a scratch folder names its place in the
+    output tree."""
+    pairs = [(src.encode(), dst.encode())]
+    jsrc, jdst = json.dumps(src)[1:-1].encode(), json.dumps(dst)[1:-1].encode()
+    if jsrc != pairs[0][0]:
+        pairs.append((jsrc, jdst))
+    for f in sorted(folder.rglob("*")):
+        if f.is_file() and not f.is_symlink() and f.suffix in TEXT_SUFFIXES:
+            data = new = f.read_bytes()
+            for a, b in pairs:
+                new = new.replace(a, b)
+            if new != data:
+                tmp = f.with_name(f".{f.name}.part")
+                tmp.write_bytes(new)
+                os.replace(tmp, f)
+
+
+def make_scratch(out_root: Path, name: str) -> Path:
+    """A fresh scratch folder in ``out_root`` for one member run (a gearcad temporary: what a
+    killed batch leaves there is removed by the next run)."""
+    from gearcad.files import outputs
+
+    return outputs.temp_dir(Path(out_root) / name, "stage")
+
+
+def _run_job(job: dict, root: Path, on_line, should_stop=None) -> dict:
+    """One member into ``root`` (its template written there first)."""
+    toml_path = root / f"{job['name']}.toml"
     toml_path.parent.mkdir(parents=True, exist_ok=True)
     if not toml_path.is_file() or toml_path.read_text(encoding="utf-8") != job["toml"]:
         tmp = toml_path.with_suffix(".toml.part")
         tmp.write_text(job["toml"], encoding="utf-8")
         os.replace(tmp, toml_path)
-    status_file = out_root / f".{job['name']}.status.json"
+    status_file = root / f".{job['name']}.status.json"
     status_file.unlink(missing_ok=True)
     env = dict(os.environ, GEARCAD_STATUS_FILE=str(status_file))
-    out = run_command(member_command(toml_path, out_root, job["options"]), job["timeout"],
-                      on_line, env)
+    out = run_command(member_command(toml_path, root, job["options"]), job["timeout"],
+                      on_line, env, should_stop)
     out["status_file"] = status_file.read_text(encoding="utf-8") \
         if status_file.is_file() else None
     status_file.unlink(missing_ok=True)
     return out
 
 
+def _staged(out: dict, scratch: Path, name: str, out_root: Path) -> dict:
+    """The outcome of a run into ``scratch`` with its paths naming ``out_root``: ``stage`` is
+    the member's new folder (not yet in the output tree, None if the run left none),
+    ``scratch`` what the runner removes once it has taken the stage."""
+    src, dst = str(scratch), str(out_root)
+    stage = scratch / name
+    if stage.is_dir():
+        rewrite_paths(stage, src, dst)
+    out["log"] = out.get("log", "").replace(src, dst)
+    if out.get("status_file"):
+        out["status_file"] = out["status_file"].replace(src, dst)
+    out["stage"] = stage if stage.is_dir() else None
+    out["scratch"] = scratch
+    return out
+
+
 class ProcessPool:
-    """Members as local subprocesses, ``jobs`` at a time."""
+    """Members as local subprocesses, ``jobs`` at a time, each into a scratch folder of its
+    own in the output root (the runner moves a complete member folder into place)."""
 
     def __init__(self, jobs: int):
         self.jobs = jobs
@@ -193,8 +278,10 @@ class ProcessPool:
             on_stage: Callable[[str, str], None]) -> Iterator[tuple[dict, dict]]:
         if not jobs:
             return
-        with ThreadPoolExecutor(max_workers=min(self.jobs, len(jobs))) as pool:
-            futures = {}
+        handed: set[Path] = set()
+        futures = {}
+        pool = ThreadPoolExecutor(max_workers=min(self.jobs, len(jobs)))
+        try:
             for job in jobs:
                 def on_line(line, name=job["name"]):
                     st = stage_of(line)
@@ -202,28 +289,58 @@ class ProcessPool:
                         on_stage(name, st)
 
                 futures[pool.submit(self._one, job, out_root, on_line, on_stage)] = job
-            try:
-                for fut in as_completed(futures):
-                    yield futures[fut], fut.result()
-            except BaseException:
-                for f in futures:
-                    f.cancel()
-                stop_all()
-                raise
+            for fut in as_completed(futures):
+                out = fut.result()
+                handed.add(out["scratch"])
+                yield futures[fut], out
+        except BaseException:     # an interrupt, or the runner stopped taking outcomes
+            for f in futures:
+                f.cancel()
+            stop_all()
+            raise
+        finally:
+            pool.shutdown(wait=True)
+            for f in futures:     # outcomes never handed to the runner: their scratch
+                if f.done() and not f.cancelled() and f.exception() is None \
+                        and f.result()["scratch"] not in handed:
+                    shutil.rmtree(f.result()["scratch"], ignore_errors=True)
 
     @staticmethod
     def _one(job, out_root, on_line, on_stage):
         on_stage(job["name"], "starting")
-        return _run_job(job, out_root, on_line)
+        scratch = make_scratch(out_root, job["name"])
+        try:
+            return _staged(_run_job(job, scratch, on_line), scratch, job["name"], out_root)
+        except BaseException:
+            shutil.rmtree(scratch, ignore_errors=True)
+            raise
 
 
 # ---------------------------------------------------------------------------------------------
 # Dask
 
+def _task_cancelled(worker) -> Callable[[], bool] | None:
+    """On a Dask worker, a probe that says whether the task running in this thread was
+    cancelled (the client cancelled it, or went away without it): the worker then holds it as
+    ``cancelled`` (or no longer holds it) while the thread still runs. None elsewhere."""
+    try:
+        key = worker.get_current_task()
+        tasks = worker.state.tasks
+    except Exception:  # noqa: BLE001 - another distributed: no cancellation probe
+        return None
+
+    def cancelled() -> bool:
+        ts = tasks.get(key)
+        return ts is None or ts.state in ("cancelled", "released", "forgotten")
+
+    return cancelled
+
+
 def run_member_remote(job: dict) -> dict:
     """The task a Dask worker runs: one member into a scratch folder; its files come back
     (bytes by path relative to the member folder), paths in its text files rewritten to the
-    client's output root."""
+    client's output root. A member whose task is cancelled is stopped (SIGTERM, then a kill)
+    and its scratch folder removed; a worker never writes into the client's output root."""
     try:  # the worker, taken in the task's thread: the output reader runs in another
         from distributed import get_worker
 
@@ -249,46 +366,46 @@ def run_member_remote(job: dict) -> dict:
                 "files": {}, "log": "this worker runs another gearcad than the client "
                                     f"(code {digest[:12]} vs {job['code'][:12]}): install "
                                     "the same gearcad on the workers\n"}
+    should_stop = _task_cancelled(worker) if worker is not None else None
     scratch = Path(tempfile.mkdtemp(prefix="gearcad-member-"))
     try:
         publish("starting")
-        out = _run_job(job, scratch, on_line)
-        src, dst = str(scratch), job["out_root"]
+        out = _staged(_run_job(job, scratch, on_line, should_stop), scratch, job["name"],
+                      Path(job["out_root"]))
+        stage = out.pop("stage")
+        out.pop("scratch")
         files: dict[str, bytes] = {}
-        member_dir = scratch / job["name"]
-        if member_dir.is_dir():
-            for f in sorted(member_dir.rglob("*")):
+        if stage is not None and not out.get("cancelled"):
+            for f in sorted(stage.rglob("*")):
                 if f.is_file():
-                    data = f.read_bytes()
-                    if f.suffix in (".json", ".html", ".txt", ".csv", ".log"):
-                        data = data.replace(src.encode(), dst.encode())
-                    files[f.relative_to(member_dir).as_posix()] = data
+                    files[f.relative_to(stage).as_posix()] = f.read_bytes()
         out["files"] = files
-        out["log"] = out["log"].replace(src, dst)
-        if out.get("status_file"):
-            out["status_file"] = out["status_file"].replace(src, dst)
         return out
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
 
 
-def write_member_files(files: dict[str, bytes], out_root: Path, name: str) -> None:
-    """Files sent back by a worker, as the member folder ``out_root/name``: written whole or
-    not at all, like the folder of a local run."""
-    if not files:
-        return
-    from gearcad.files import outputs
+def stage_member_files(files: dict[str, bytes], stage: Path) -> None:
+    """Files sent back by a worker, written as the folder ``stage`` (the runner moves it into
+    the output tree once the member is known complete)."""
+    root = Path(stage).resolve()
+    root.mkdir()
+    for rel in sorted(files):
+        target = (root / rel).resolve()
+        if root not in target.parents:
+            raise ValueError(f"a worker sent a file outside the member folder: {rel}")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_bytes(files[rel])
 
-    with outputs.design_output(out_root, name, keep_existing=False) as member_dir:
-        root = Path(member_dir).resolve()
-        for rel in sorted(files):
-            target = (root / rel).resolve()
-            if root not in target.parents:
-                raise ValueError(f"a worker sent a file outside the member folder: {rel}")
-            target.parent.mkdir(parents=True, exist_ok=True)
-            tmp = target.with_name(f".{target.name}.part")
-            tmp.write_bytes(files[rel])
-            os.replace(tmp, target)
+
+def task_key(job: dict, client_id: str) -> str:
+    """The Dask key of a member's task: the member, its input hash, and the client and output
+    root it is run for, so that two clients (or two output roots) never share a task and its
+    paths."""
+    import hashlib
+
+    whose = hashlib.sha256(f"{client_id}\0{job['out_root']}".encode()).hexdigest()[:12]
+    return f"gearcad-member-{job['name']}-{job['hash'][:12]}-{whose}"
 
 
 class DaskCluster:
@@ -328,11 +445,15 @@ class DaskCluster:
 
     def run(self, jobs: list[dict], out_root: Path,
             on_stage: Callable[[str, str], None]) -> Iterable[tuple[dict, dict]]:
+        """The members as tasks; an interrupt (or the runner no longer taking outcomes)
+        cancels every task not yet handed back, and the workers stop the members they run
+        (:func:`run_member_remote`)."""
         if not jobs:
             return
         from distributed import as_completed as dask_completed
 
         client, cluster = self._client()
+        futures = {}
         try:
             def handler(event):
                 msg = event[1] if isinstance(event, tuple) else event
@@ -343,13 +464,11 @@ class DaskCluster:
                 client.subscribe_topic(STAGE_TOPIC, handler)
             except Exception:  # noqa: BLE001 - progress is a nicety
                 pass
-            futures = {}
             for job in jobs:
                 fut = client.submit(run_member_remote, job, pure=False,
-                                    key=f"gearcad-member-{job['name']}-{job['hash'][:12]}")
+                                    key=task_key(job, client.id))
                 futures[fut] = job
-            pending = dask_completed(list(futures))
-            for fut in pending:
+            for fut in dask_completed(list(futures)):
                 job = futures.pop(fut)
                 try:
                     out = fut.result()
@@ -358,8 +477,24 @@ class DaskCluster:
                            "timed_out": False, "seconds": 0.0, "status_file": None,
                            "files": {}}
                 fut.release()            # the member's files leave the worker's memory
-                write_member_files(out.pop("files", {}), out_root, job["name"])
+                files = out.pop("files", {})
+                out["scratch"] = make_scratch(out_root, job["name"])
+                out["stage"] = None
+                if files:
+                    try:
+                        stage_member_files(files, out["scratch"] / job["name"])
+                    except BaseException:
+                        shutil.rmtree(out["scratch"], ignore_errors=True)
+                        raise
+                    out["stage"] = out["scratch"] / job["name"]
                 yield job, out
+        except BaseException:
+            if futures:
+                try:
+                    client.cancel(list(futures), force=True)
+                except Exception:  # noqa: BLE001 - the scheduler is gone: nothing runs
+                    pass
+            raise
         finally:
             client.close()
             if cluster is not None:

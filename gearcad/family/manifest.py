@@ -7,6 +7,8 @@ unit names it (``_mm``, ``_um``, ``_s``, ``_deg``).
 Status of a member: ``OK`` (ran, meshes or was not checked, no warning), ``WARNINGS`` (meshes,
 with warnings), ``INTERFERENCE`` (the check finds penetration beyond the tolerance), or a
 failure: ``INVALID_INPUT``, ``SOLVE_FAILED``, ``NOT_SOLID``, ``TIMEOUT``, ``CRASH``.
+``summary.csv`` adds the tolerance the verdict used (``penetration_tolerance_um``) and the
+text of the member's warnings (``warning_text``, separated by ``" | "``).
 """
 
 from __future__ import annotations
@@ -23,8 +25,11 @@ from gearcad.family.sweep import clean_number, key_unit
 COMPLETED = ("OK", "WARNINGS", "INTERFERENCE")
 FAILED = ("INVALID_INPUT", "SOLVE_FAILED", "NOT_SOLID", "TIMEOUT", "CRASH")
 TIMING_COLUMNS = ("wall_time_s",)
-SUMMARY_COLUMNS = ("name", "status", "verdict", "max_penetration_um", "min_backlash_um",
-                   "warnings", "message")
+SUMMARY_COLUMNS = ("name", "status", "verdict", "max_penetration_um",
+                   "penetration_tolerance_um", "min_backlash_um", "warnings", "warning_text",
+                   "message")
+#: between the warnings of one member in ``summary.csv``
+WARNING_SEPARATOR = " | "
 
 
 def _um(v) -> float | None:
@@ -116,7 +121,9 @@ def write_manifest(out_root: Path, family, rows: list[dict], records: list[dict]
         "columns": columns, "members": json_rows,
         "counts": status_counts(rows), "run": run_info})
     atomic.write_text(out_root / "manifest.csv", _csv(rows, columns))
-    atomic.write_text(out_root / "summary.csv", _csv(rows, SUMMARY_COLUMNS))
+    summary = [dict(r, warning_text=WARNING_SEPARATOR.join(map(str, rec.get("warnings") or [])))
+               for r, rec in zip(rows, records)]
+    atomic.write_text(out_root / "summary.csv", _csv(summary, SUMMARY_COLUMNS))
 
 
 def status_counts(rows: list[dict]) -> dict[str, int]:
@@ -130,6 +137,29 @@ def status_counts(rows: list[dict]) -> dict[str, int]:
 
 def counts_text(rows: list[dict]) -> str:
     return ", ".join(f"{n} {s}" for s, n in status_counts(rows).items())
+
+
+def outcome_text(rows: list[dict]) -> str:
+    """The family's outcome in words: how many of the members mesh (and how many of those
+    with warnings), interfere, failed (by status) and, if any, ran without the meshing check:
+    ``4 of 5 mesh (3 of them with warnings), 1 interferes, 0 failed``."""
+    ran = [r for r in rows if r["status"] in ("OK", "WARNINGS")]
+    mesh = [r for r in ran if r.get("verdict")]
+    unchecked = [r for r in ran if not r.get("verdict")]
+    interf = sum(r["status"] == "INTERFERENCE" for r in rows)
+    failed = {s: n for s, n in status_counts(rows).items() if s in FAILED}
+    n_failed = sum(failed.values())
+
+    def warned(group):
+        return sum(r["status"] == "WARNINGS" for r in group)
+
+    text = (f"{len(mesh)} of {len(rows)} mesh ({warned(mesh)} of them with warnings), "
+            f"{interf} interfere{'s' if interf == 1 else ''}, {n_failed} failed")
+    if failed:
+        text += " (" + ", ".join(f"{n} {s}" for s, n in failed.items()) + ")"
+    if unchecked:
+        text += f", {len(unchecked)} not checked ({warned(unchecked)} of them with warnings)"
+    return text
 
 
 # ---------------------------------------------------------------------------------------------
@@ -215,7 +245,7 @@ def plot_family(rows: list[dict], family, path: Path) -> None:
     fig.legend(handles=handles, loc="upper center", ncol=4, frameon=False,
                bbox_to_anchor=(0.5, 0.955))
     note = f"  [{family.nominal_note}]" if family.nominal_note else ""
-    fig.suptitle(f"family {family.name}: {counts_text(rows)}", fontsize=12)
+    fig.suptitle(f"family {family.name}: {outcome_text(rows)}", fontsize=12)
     if note:
         fig.text(0.5, 0.005, family.nominal_note, ha="center", fontsize=7, color="0.35")
     fig.tight_layout(rect=(0, 0.02, 1, 0.93))

@@ -81,9 +81,23 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
+def without_empty_tables(table: dict) -> dict:
+    """``table`` without its empty tables (at any depth): an absent section and an empty one
+    mean the same, and a member template carries only what it sets."""
+    out = {}
+    for k, v in table.items():
+        if isinstance(v, dict):
+            v = without_empty_tables(v)
+            if not v:
+                continue
+        out[k] = v
+    return out
+
+
 def expand_member(base: dict, member: dict, scale: bool) -> dict:
     """The full template of one member: the base with the member's tables merged over it, the
-    size helper applied and the tooth scaled with the module; floats rounded to their meaning."""
+    size helper applied and the tooth scaled with the module; floats rounded to their meaning,
+    empty sections left out."""
     own = {k: v for k, v in member.items() if k not in ("name", "swept", *HELPER_KEYS)}
     raw = _merge(base, own)
     raw["name"] = member["name"]
@@ -100,7 +114,7 @@ def expand_member(base: dict, member: dict, scale: bool) -> dict:
         wg = raw.get("wave_generator", {})
         if "w0" in wg and "w0" not in member.get("wave_generator", {}):
             wg["w0"] = wg["w0"] * f
-    return clean_template(raw)
+    return without_empty_tables(clean_template(raw))
 
 
 def _check_name(name, i: int, seen: set) -> None:

@@ -10,17 +10,23 @@ local process pool or a Dask cluster (:mod:`gearcad.family.executors`). Output:
     out/<family>/manifest.csv, manifest.json, summary.csv, family.png
 
 Resume: each member's resolved design, the run options and the gearcad code have a content
-hash. A member whose
-hash is unchanged and whose outputs are complete and valid is not run again; an interrupted
-family (Ctrl-C, a killed process) thus completes on the next run, with the manifest of an
-uninterrupted run apart from timings. ``--force`` runs every member again.
+hash. A member whose hash is unchanged and whose outputs are complete and valid is not run
+again; an interrupted family (Ctrl-C, a killed process) thus completes on the next run, with
+the manifest of an uninterrupted run apart from timings. ``--force`` runs every member again.
+
+Nothing finished is lost: a member runs into a scratch folder and its new folder replaces the
+earlier one only once it is complete (with its record); a member that fails, times out or is
+interrupted keeps its earlier folder as it was. An interrupted run that finished members
+rewrites the manifest so that every row describes the member folder on disk.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import time
+from contextlib import closing
 from pathlib import Path
 
 import tomli_w
@@ -28,9 +34,9 @@ import tomli_w
 from gearcad.files import outputs as atomic
 from gearcad.core.errors import DesignError
 from gearcad.family.executors import DaskCluster, ProcessPool, code_digest
-from gearcad.family.manifest import (COMPLETED, counts_text, member_row, plot_family,
+from gearcad.family.manifest import (COMPLETED, member_row, outcome_text, plot_family,
                                      write_manifest)
-from gearcad.family.members import Family, FamilyMember, load_family
+from gearcad.family.members import Family, FamilyMember, load_family, without_empty_tables
 from gearcad.family.progress import make_progress
 
 RECORD = "family-member.json"
@@ -43,10 +49,12 @@ def run_options(args) -> dict:
 
 
 def member_toml(fam: Family, member: FamilyMember) -> str:
+    """The member's full template as TOML (no empty sections: an absent section and an empty
+    one mean the same)."""
     head = f"# member {member.name!r} of the gear family {fam.name!r}, written by gearcad family\n"
     if member.nominal:
         head += "# size/ratio helper: nominal derived values, not vendor data\n"
-    return head + tomli_w.dumps(member.raw)
+    return head + tomli_w.dumps(without_empty_tables(member.raw))
 
 
 def _read_json(path: Path):
@@ -185,6 +193,69 @@ def run_family(args) -> int:
             return _run_members(args, fam, executor, out_root)
 
 
+def install_member(stage: Path, out_root: Path, name: str) -> None:
+    """Move the complete member folder ``stage`` to ``out_root/name``: the earlier folder is
+    set aside and dropped only once the new one is in place (put back on any failure, and by
+    the next run after a kill)."""
+    with atomic.design_output(out_root, name, keep_existing=False) as folder:
+        os.replace(stage, folder)        # onto the empty folder design_output made
+
+
+def stored_outcome(member: FamilyMember, member_dir: Path):
+    """The record and result of the complete member folder on disk, whatever its inputs, or
+    None."""
+    rec = _read_json(member_dir / RECORD)
+    result = _read_json(member_dir / "result.json")
+    if isinstance(rec, dict) and rec.get("status") in COMPLETED and isinstance(result, dict) \
+            and result.get("name") == member.name:
+        return rec, result
+    return None
+
+
+def _take(args, job: dict, out: dict, out_root: Path) -> tuple[dict, dict | None]:
+    """The record of one member run; a completed member's folder (with its record) replaces
+    the earlier one, any other outcome leaves the earlier folder as it was."""
+    name = job["name"]
+    atomic.write_text(out_root / f"{name}.log", out.get("log", ""))
+    stage = Path(out["scratch"]) / name
+    rec, result = classify(out, stage, args.timeout)
+    rec = {"name": name, "hash": job["hash"], **rec,
+           "wall_time_s": round(out.get("seconds", 0.0), 2)}
+    if rec["status"] in COMPLETED:
+        atomic.write_json(stage / RECORD, rec)
+        install_member(stage, out_root, name)
+    elif (out_root / name).is_dir():
+        rec["message"] = (f"{rec['message']} " if rec["message"] else "") + \
+            f"(earlier outputs kept in {name}/)"
+    return rec, result
+
+
+def _rows_on_disk(fam: Family, out_root: Path, records: dict, results: dict):
+    """Manifest rows and records that describe the member folders as they are: this run's
+    outcome where there is one, else the complete earlier folder's record, else the earlier
+    manifest's row."""
+    earlier = _read_json(out_root / "manifest.json")
+    earlier_rows = {r.get("name"): r for r in (earlier or {}).get("members", [])
+                    if isinstance(r, dict)} if isinstance(earlier, dict) else {}
+    rows, ordered = [], []
+    for m in fam.members:
+        if m.name in records:
+            rec, result = records[m.name], results[m.name]
+        elif (found := stored_outcome(m, out_root / m.name)) is not None:
+            rec, result = found
+        elif m.name in earlier_rows:
+            old = earlier_rows[m.name]
+            row = member_row(m, {"status": old.get("status", "CRASH")}, None, fam.swept_keys)
+            rows.append({k: old.get(k, v) for k, v in row.items()})
+            ordered.append({"warnings": list(old.get("warning_messages") or [])})
+            continue
+        else:
+            continue
+        rows.append(member_row(m, rec, result, fam.swept_keys))
+        ordered.append(rec)
+    return rows, ordered
+
+
 def _run_members(args, fam: Family, executor, out_root: Path) -> int:
     options = run_options(args)
     code = code_digest()
@@ -207,9 +278,7 @@ def _run_members(args, fam: Family, executor, out_root: Path) -> int:
         if found:
             records[m.name], results[m.name] = found
             continue
-        if member_dir.is_dir():
-            shutil.rmtree(member_dir)
-        text = member_toml(fam, m)
+        text = member_toml(fam, m)           # the earlier folder stays until replaced
         atomic.write_text(out_root / f"{m.name}.toml", text)
         jobs.append({"name": m.name, "hash": digest, "toml": text, "options": options,
                      "timeout": args.timeout, "out_root": str(out_root.resolve()),
@@ -225,43 +294,45 @@ def _run_members(args, fam: Family, executor, out_root: Path) -> int:
             print(f"  {name}: INVALID_INPUT: {rec['message']}", flush=True)
     done = 0
     progress = make_progress(len(jobs))
+    run_info = {"executor": executor.label, "members_run": len(jobs),
+                "members_reused": reused, "options": options, "timeout_s": args.timeout,
+                "gearcad_code": code[:16]}
     try:
-        with progress:
-            for job, out in executor.run(jobs, out_root, progress.stage):
+        with progress, closing(executor.run(jobs, out_root, progress.stage)) as outcomes:
+            for job, out in outcomes:
                 name = job["name"]
-                member_dir = out_root / name
-                atomic.write_text(out_root / f"{name}.log", out.get("log", ""))
-                rec, result = classify(out, member_dir, args.timeout)
-                rec = {"name": name, "hash": job["hash"], **rec,
-                       "wall_time_s": round(out.get("seconds", 0.0), 2)}
-                if rec["status"] in COMPLETED:
-                    atomic.write_json(member_dir / RECORD, rec)
-                records[name], results[name] = rec, result
+                try:
+                    records[name], results[name] = _take(args, job, out, out_root)
+                finally:
+                    shutil.rmtree(out["scratch"], ignore_errors=True)
                 done += 1
-                progress.finished(member_row(members[name], rec, result, fam.swept_keys),
-                                  rec["status"] not in COMPLETED)
+                progress.finished(member_row(members[name], records[name], results[name],
+                                             fam.swept_keys),
+                                  records[name]["status"] not in COMPLETED)
     except KeyboardInterrupt:    # Ctrl-C or SIGTERM: the members were stopped and put back
         print(f"stopped: {done} of {len(jobs)} members finished in this run; run the same "
-              "command again to complete the family (finished members are kept)", flush=True)
+              "command again to complete the family (finished members are kept, the others "
+              "keep their earlier outputs)", flush=True)
+        if done:                 # the manifest names the folders as they are now
+            rows, ordered = _rows_on_disk(fam, out_root, records, results)
+            finished = {j["name"] for j in jobs} & set(records)
+            write_manifest(out_root, fam, rows, ordered, dict(
+                run_info, interrupted=True, elapsed_s=round(time.perf_counter() - t0, 2),
+                members_not_run=[j["name"] for j in jobs if j["name"] not in finished]))
         raise
     ordered = [records[m.name] for m in fam.members]
     rows = [member_row(m, records[m.name], results[m.name], fam.swept_keys)
             for m in fam.members]
     elapsed = time.perf_counter() - t0
-    write_manifest(out_root, fam, rows, ordered, {
-        "executor": executor.label, "elapsed_s": round(elapsed, 2), "members_run": len(jobs),
-        "members_reused": reused, "options": options, "timeout_s": args.timeout,
-        "gearcad_code": code[:16]})
+    write_manifest(out_root, fam, rows, ordered, dict(run_info, elapsed_s=round(elapsed, 2)))
     plot_family(rows, fam, out_root / "family.png")
     for r in rows:
         if r["status"] != "OK":
             extra = f" (max penetration {r['max_penetration_um']} um)" \
                 if r["status"] == "INTERFERENCE" and r["max_penetration_um"] is not None else ""
             print(f"  {r['name']}: {r['status']}{extra}: {r['message']}", flush=True)
-    n = len(rows)
-    ok = sum(r["status"] == "OK" for r in rows)
-    print(f"done in {elapsed:.1f} s ({len(jobs)} run, {reused} reused): {ok} of {n} OK "
-          f"({counts_text(rows)}) -> {out_root}", flush=True)
+    print(f"done in {elapsed:.1f} s ({len(jobs)} run, {reused} reused): {outcome_text(rows)} "
+          f"-> {out_root}", flush=True)
     if any(r["status"] not in COMPLETED for r in rows):
         return 1
     if any(r["status"] == "INTERFERENCE" for r in rows):
