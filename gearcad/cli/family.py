@@ -16,8 +16,9 @@ completes on the next run. Writes OUT/<family>/: <member>.toml, <member>/, <memb
 manifest.csv, manifest.json, summary.csv, family.png. Member status: OK, WARNINGS,
 INTERFERENCE, INVALID_INPUT, SOLVE_FAILED, NOT_SOLID, TIMEOUT, CRASH. Exit status: 0 every
 member ran and meshes (warnings allowed), 3 some member interferes, 1 some member failed,
-2 bad family file or flag, 130 interrupted, 143 terminated (the finished members are kept:
-run the same command again to complete the family)."""
+2 bad family file or flag, 130 interrupted, 143 terminated (the finished members are kept,
+the others keep their earlier outputs: run the same command again to complete the family). A
+member's folder is replaced only once its new one is complete."""
 
 
 class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
