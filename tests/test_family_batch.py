@@ -194,7 +194,7 @@ def test_outcomes_are_classified(tmp_path):
     rec, _ = classify({"rc": 3, "log": ""}, d, 10)
     assert rec["status"] == "INTERFERENCE"                  # exit 3: a run that completed
     (d / "result.json").write_text(json.dumps(
-        {"name": "m", "check": {"summary": {"verdict": "pass", "max_penetration": 0.0}},
+        {"name": "m", "check": {"summary": {"verdict": "meshes", "max_penetration": 0.0}},
          "warnings": ["ill-conditioned fit", "flank 1.2 um from the exact conjugate"]}))
     rec, _ = classify({"rc": 0, "log": "warning: something else\n"}, d, 10)
     assert rec["status"] == "WARNINGS" and rec["warnings"] == [

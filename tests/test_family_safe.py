@@ -222,11 +222,11 @@ def _row(status, verdict=""):
 def test_the_summary_line_says_how_many_mesh_warn_interfere_and_fail():
     from gearcad.family.manifest import outcome_text
 
-    rows = [_row("OK", "pass"), *[_row("WARNINGS", "pass")] * 3,
-            _row("INTERFERENCE", "interference")]
+    rows = [_row("OK", "meshes"), *[_row("WARNINGS", "meshes")] * 3,
+            _row("INTERFERENCE", "interferes")]
     assert outcome_text(rows) == ("4 of 5 mesh (3 of them with warnings), 1 interferes, "
                                   "0 failed")
-    rows = [_row("OK", "pass"), _row("TIMEOUT"), _row("INVALID_INPUT"), _row("OK"),
+    rows = [_row("OK", "meshes"), _row("TIMEOUT"), _row("INVALID_INPUT"), _row("OK"),
             _row("WARNINGS")]
     assert outcome_text(rows) == ("1 of 5 mesh (0 of them with warnings), 0 interfere, "
                                   "2 failed (1 INVALID_INPUT, 1 TIMEOUT), 2 not checked "
@@ -238,7 +238,7 @@ def test_summary_csv_names_the_tolerance_and_the_warnings(tmp_path, reference_pa
     from gearcad.family.members import load_family
 
     m = load_family(_family(tmp_path, reference_path, ("a",))).members[0]
-    result = {"check": {"summary": {"verdict": "pass", "max_penetration": 1e-5,
+    result = {"check": {"summary": {"verdict": "meshes", "max_penetration": 1e-5,
                                     "penetration_tolerance": 1.07e-4}}}
     rec = {"status": "WARNINGS", "hash": "0" * 64, "message": "",
            "warnings": ["near-conforming contact", "flank 1.2 um off"]}
@@ -267,3 +267,16 @@ def test_member_templates_have_no_empty_sections_and_round_trip(tmp_path, refere
         p = tmp_path / f"{m.name}.toml"
         p.write_text(text)
         assert load_design(p) == m.design
+
+
+def test_members_run_with_the_template_angles_unless_the_family_sets_them(tmp_path):
+    """``gearcad family`` passes ``--angles`` to its members only when given; otherwise each
+    member's own ``[check] angles`` decides, as ``gearcad run`` has it."""
+    from pathlib import Path
+
+    from gearcad.family.executors import member_command
+
+    opts = {"principle": "exact", "samples": 401, "formats": "step", "angles": None}
+    assert "--angles" not in member_command(Path("m.toml"), tmp_path, opts)
+    cmd = member_command(Path("m.toml"), tmp_path, {**opts, "angles": 31})
+    assert cmd[cmd.index("--angles") + 1] == "31"

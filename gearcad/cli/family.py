@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 
-from gearcad.cli import add_pipeline_arguments, count, positive
+from gearcad.cli import HelpFormatter, add_pipeline_arguments, count, positive
 from gearcad.family.runner import run_family
 
 HELP = """\
@@ -21,7 +21,7 @@ the others keep their earlier outputs: run the same command again to complete th
 member's folder is replaced only once its new one is complete."""
 
 
-class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+class _Formatter(argparse.RawDescriptionHelpFormatter, HelpFormatter):
     pass
 
 
@@ -42,7 +42,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="run every member again, even those whose outputs are up to date")
     p.add_argument("--timeout", type=positive, default=900.0, metavar="S",
                    help="seconds per member before it is stopped and tagged TIMEOUT")
-    add_pipeline_arguments(p)
+    add_pipeline_arguments(p, angles_default=None)
 
 def run(args) -> int:
     return run_family(args)

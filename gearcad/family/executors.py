@@ -88,7 +88,9 @@ def stage_of(line: str) -> str | None:
 def member_command(toml_path: Path, out_root: Path, options: dict) -> list[str]:
     cmd = [sys.executable, "-m", "gearcad", "run", str(toml_path), "--out", str(out_root),
            "--principle", options["principle"], "--samples", str(options["samples"]),
-           "--formats", options["formats"], "--angles", str(options["angles"])]
+           "--formats", options["formats"]]
+    if options.get("angles") is not None:           # else the member template's [check] angles
+        cmd += ["--angles", str(options["angles"])]
     for flag in ("no_3d", "skip_build", "skip_check"):
         if options.get(flag):
             cmd.append("--" + flag.replace("_", "-"))

@@ -141,7 +141,7 @@ def classify(out: dict, member_dir: Path, timeout: float) -> tuple[dict, dict | 
         if not isinstance(result, dict):
             result = None
         summ = ((result or {}).get("check") or {}).get("summary") or {}
-        verdict = summ.get("verdict") or ("interference" if rc == 3 else "")
+        verdict = summ.get("verdict") or ("interferes" if rc == 3 else "")
         warnings = member_warnings(result, log)
         rec.update(verdict=verdict, warnings=warnings)
         if rc == 3 or str(verdict).lower().startswith("interf"):
