@@ -18,7 +18,8 @@ class BuildError(GearcadError, RuntimeError):
 
 
 def one_line(exc: BaseException, limit: int = 200) -> str:
-    """An exception's message on one line (whitespace folded, at most ``limit`` characters);
-    its type name when it has no message."""
-    text = " ".join(str(exc).split()) or type(exc).__name__
+    """An exception's message as one line: its first non-empty line, whitespace folded, at most
+    ``limit`` characters; its type name when it has no message."""
+    lines = [ln for ln in str(exc).splitlines() if ln.strip()]
+    text = " ".join(lines[0].split()) if lines else type(exc).__name__
     return text if len(text) <= limit else text[:limit - 3] + "..."
