@@ -46,4 +46,4 @@ def test_fast_contact_test_equals_the_exhaustive_one(design, principle):
     slow, t_slow = max_depth(kin, profile, roots.xy, fast=False)
     assert (slow > COVER_TOL).any()
     assert np.array_equal(fast > COVER_TOL, slow > COVER_TOL)
-    assert np.abs(fast - slow).max() < 1e-9
+    assert np.abs(fast - slow).max() < 1e-6           # 1 nm

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gearcad.core.conjugate import COVER_TOL, Roots, max_depth, solve_roots
+from gearcad.core.conjugate import CoverTest, Roots, contact_test, solve_roots
 from gearcad.core.cs_flank import CSFlank, build_cs_flank
 from gearcad.core.deformation import neutral_length_mismatch
 from gearcad.core.design import Design, g1_residuals
@@ -35,10 +35,16 @@ class ConjugateAnalysis:
     profile: ToothProfile
     kinematics: Kinematics
     roots: Roots
-    cover_depth: np.ndarray      # deepest cover of each root by another tooth position, mm
+    cover: CoverTest             # the contact test of the roots (covered, depth bounds)
     contact: np.ndarray          # bool per root
     cs: CSFlank
     timings: dict = field(default_factory=dict)
+
+    @property
+    def cover_depth(self) -> np.ndarray:
+        """Deepest cover of each root by another tooth position, mm (exact; the roots that the
+        scan alone decided are refined on the first call)."""
+        return self.cover.depth()
 
     # -----------------------------------------------------------------------------------------
     def regions(self) -> list[dict]:
@@ -163,8 +169,8 @@ def analyze(design: Design, principle: str = "exact", theory: str = "envelope",
     kwargs = {} if cells is None else {"cells": cells}
     roots = solve_roots(design, profile, s, principle, theory, kin=kin, **kwargs)
     t1 = time.perf_counter()
-    depth, _ = max_depth(kin, profile, roots.xy)
-    covered = depth > COVER_TOL
+    cover = contact_test(kin, profile, roots.xy)
+    covered = cover.covered
     t2 = time.perf_counter()
     # CS root and tip circles
     tip_r, tip_l = tooth_point_path_radius(kin, [profile.A, (-profile.A[0], profile.A[1])])
@@ -187,7 +193,7 @@ def analyze(design: Design, principle: str = "exact", theory: str = "envelope",
                         tip_radius, fs_tip, fs_root, design.z2, design.max_arc_gap)
     t3 = time.perf_counter()
     return ConjugateAnalysis(design=design, principle=principle, theory=theory, profile=profile,
-                             kinematics=kin, roots=roots, cover_depth=depth, contact=contact,
+                             kinematics=kin, roots=roots, cover=cover, contact=contact,
                              cs=cs, timings={"roots": t1 - t0, "contact": t2 - t1,
                                              "flank": t3 - t2, "total": t3 - t0})
 

@@ -225,23 +225,68 @@ def cell_signed_distance(profile, x, y, rim_right, rim_left) -> np.ndarray:
     return np.where(inside, dist, -dist)
 
 
+BRENT_XTOL = 1e-9          # rad: Brent's tolerance on t inside a refined cell of the contact test
+
+
+@dataclass
+class CoverTest:
+    """The contact test of a set of points: ``covered`` (deeper than ``tol`` under another
+    tooth position) and each point's cover depth, exact (the Euclidean maximum, as
+    :func:`max_depth`) where ``exact`` is set, else a lower bound above ``tol`` (the test
+    stopped at the first cover that decided it). :meth:`depth` gives the exact depths of every
+    point, computing the missing ones once."""
+
+    kin: Kinematics
+    profile: ToothProfile
+    points: np.ndarray
+    tol: float
+    bound: np.ndarray      # exact depth where ``exact``, else a lower bound (> tol)
+    exact: np.ndarray      # bool
+    covered: np.ndarray    # bool: depth > tol
+
+    def depth(self) -> np.ndarray:
+        if not self.exact.all():
+            miss = ~self.exact
+            d, _ = max_depth(self.kin, self.profile, self.points[miss])
+            self.bound = self.bound.copy()
+            self.bound[miss] = d
+            self.exact = np.ones_like(self.exact)
+        return self.bound
+
+
+def contact_test(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
+                 tol: float = COVER_TOL, compiled: bool | None = None) -> CoverTest:
+    """Decide for every S2 point whether another tooth position covers it deeper than ``tol``
+    (the contact test, docs/theory.md section 4): a point whose scan already finds a cover
+    deeper than ``tol`` is decided without refinement (its depth kept as a lower bound), the
+    others are refined until their exact depth is known."""
+    pts = np.asarray(points, dtype=float)
+    depth, _, exact = _search(kin, profile, pts, decide=tol, compiled=compiled)
+    return CoverTest(kin=kin, profile=profile, points=pts, tol=tol, bound=depth, exact=exact,
+                     covered=depth > tol)
+
+
 def max_depth(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
               cells: int = 720, chunk: int = 256, iters: int = GOLDEN_ITERATIONS,
-              fast: bool = True) -> tuple[np.ndarray, np.ndarray]:
+              fast: bool = True, compiled: bool | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Deepest penetration of S2 ``points`` into the FS tooth over every pose of one lobe.
 
     The depth is the Euclidean signed distance to the outline of the tooth's cell, rim
     included (:func:`cell_signed_distance`), positive inside. A scan over ``cells`` poses
     gives it at the cell ends; between two of them it cannot exceed the larger end value by
     more than ``L dt / 2``, with ``L`` a bound on the speed of the point relative to the tooth
-    frame (``|psi_t| |p - o2| + |o2_t|``) and ``dt`` the cell. Every cell whose bound exceeds
-    the best scanned value is refined by a golden-section search. Returns ``(depth,
-    t_at_max)``: the largest depth, mm (the true Euclidean maximum, to the tolerance of the
-    search, for covers of any depth), and the motion parameter where it occurs. ``iters`` golden-section steps shrink a cell of the
-    default scan to 3e-7 rad, where the depth changes by less than 0.3 nm.
+    frame (``|psi_t| |p - o2| + |o2_t|``) and ``dt`` the cell. Returns ``(depth, t_at_max)``:
+    the largest depth, mm (the true Euclidean maximum, to the tolerance of the search, for
+    covers of any depth), and the motion parameter where it occurs.
 
-    ``fast`` (the default) takes two shortcuts that change no result beyond rounding
-    (tested against ``fast=False`` over the design space):
+    ``fast`` (the default) refines the cells best bound first and drops every cell whose bound
+    cannot beat the best value found so far, refined values included. Inside a cell the
+    compiled kernel (:mod:`gearcad.core.kernels`, used when numba is installed and
+    ``compiled`` is not False) runs Brent's method to ``BRENT_XTOL`` and stops early once the
+    bracket's Lipschitz bound falls below the best value; the numpy formulation runs a
+    golden-section search of ``iters`` steps (a cell of the default scan shrinks to 3e-7 rad,
+    where the depth changes by less than 0.3 nm). Two more shortcuts change no result beyond
+    rounding:
 
     * a scan pose where the point lies outside the cell's box (beyond the cell's span or above
       the tip line) gets the distance to the box, which bounds the depth from above, in place
@@ -250,7 +295,23 @@ def max_depth(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
     * inside a cell the pose is the cubic Hermite interpolant of the scan poses and their
       derivatives (error ``h^4 max|f''''| / 384``: about 1e-11 mm on a cell of the default
       scan).
+
+    ``fast=False`` is the exhaustive reference: exact distances at every scan pose, and every
+    cell whose bound exceeds the best scanned value refined by ``iters`` golden-section steps
+    with the exact kinematics.
     """
+    pts = np.asarray(points, dtype=float)
+    depth, t, _ = _search(kin, profile, pts, cells=cells, chunk=chunk, iters=iters, fast=fast,
+                          compiled=compiled)
+    return depth, t
+
+
+def _search(kin, profile, points, cells=720, chunk=256, iters=GOLDEN_ITERATIONS, fast=True,
+            decide=None, compiled=None):
+    """The contact search behind :func:`max_depth` and :func:`contact_test`: ``(depth, t,
+    exact)``; ``decide``: a cover tolerance, at which a point stops (its depth then a lower
+    bound, ``exact`` False)."""
+    from gearcad.core import kernels
     from gearcad.core.rim import RimArcs, rim_arcs
 
     grid = _scan_grid(kin, cells)
@@ -259,10 +320,25 @@ def max_depth(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
     rim_r = rim_arcs(kin, profile, pose.phi, ahead=True)
     rim_l = rim_arcs(kin, profile, pose.phi, ahead=False)
     speed_o = np.hypot(pose.o2_t[0], pose.o2_t[1])
+    n = len(points)
+    best = np.empty(n)
+    best_t = np.empty(n)
+    exact_out = np.ones(n, dtype=bool)
+    ker = kernels.compiled() if fast and compiled is not False else None
+    if compiled and ker is None:
+        raise RuntimeError("the compiled contact test needs numba (pip install numba)")
+    if ker is not None:
+        if n:
+            hp = np.ascontiguousarray(np.stack([grid, pose.psi, pose.psi_t, pose.o2[0],
+                                                pose.o2[1], pose.o2_t[0], pose.o2_t[1]]))
+            cs = np.ascontiguousarray(np.stack([np.cos(pose.psi), np.sin(pose.psi)]))
+            ker._search(np.ascontiguousarray(points), kernels.outline_params(profile), hp, cs,
+                        kernels.rim_table(rim_r, rim_l), np.ascontiguousarray(speed_o),
+                        -1.0 if decide is None else float(decide), decide is not None,
+                        BRENT_XTOL, best, best_t, exact_out)
+        return best, best_t, exact_out
     span_r, span_l = rim_r.end[:, 0], -rim_l.end[:, 0]
-    best = np.empty(len(points))
-    best_t = np.empty(len(points))
-    for lo in range(0, len(points), chunk):
+    for lo in range(0, n, chunk):
         pts = points[lo:lo + chunk]
         q = pose.to_tooth(pts)                                   # (n, cells, 2)
         x, y = q[..., 0], q[..., 1]
@@ -273,7 +349,7 @@ def max_depth(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
             # distance to the cell's box: beyond the span (|x1| > x_M) or above the tip line
             gap_x = np.where(x >= 0, x - span_r, -x - span_l)
             box = np.hypot(np.maximum(gap_x, 0.0), np.maximum(y - profile.y_tip, 0.0))
-            near = box <= 2.0 * Lc.max() * dt
+            near = box <= 2.0 * L.max(axis=1, keepdims=True) * dt
             near[~near.any(axis=1)] = True                       # no near pose: all exact
             i_n, k_n = np.nonzero(near)
             d = -box
@@ -290,23 +366,40 @@ def max_depth(kin: Kinematics, profile: ToothProfile, points: np.ndarray,
         k1 = np.argmax(exact, axis=1)
         b = exact[rows, k1].copy()
         bt = grid[k1].copy()
-        i_pt, i_cell = np.nonzero(bound > b[:, None])
-        if i_pt.size:
-            avg = lambda r: RimArcs(*(0.5 * (getattr(r, f)[i_cell] + getattr(r, f)[i_cell + 1])  # noqa: E731
-                                      for f in ("radius", "center_y", "joint", "end", "t_joint")))
+        ex = np.ones(len(pts), dtype=bool)
+        if decide is not None:
+            ex = b <= decide                     # decided by the scan: a lower bound
+            bound[~ex] = -np.inf
+
+        def avg(r, c):
+            return RimArcs(*(0.5 * (getattr(r, f)[c] + getattr(r, f)[c + 1])
+                             for f in ("radius", "center_y", "joint", "end", "t_joint")))
+
+        def refine(i_pt, i_cell):
+            if not i_pt.size:
+                return
             cell_pose = _CellPoses(pose, i_cell, dt) if fast else None
             t_opt, d_opt = _golden_max(kin, profile, pts[i_pt], grid[i_cell], grid[i_cell + 1],
-                                       pose.phi[i_cell], avg(rim_r), avg(rim_l), iters,
-                                       cell_pose)
+                                       pose.phi[i_cell], avg(rim_r, i_cell), avg(rim_l, i_cell),
+                                       iters, cell_pose)
             order = np.lexsort((d_opt, i_pt))
             last = np.r_[np.flatnonzero(np.diff(i_pt[order])), i_pt.size - 1]
             sel = order[last]
             better = d_opt[sel] > b[i_pt[sel]]
             b[i_pt[sel][better]] = d_opt[sel][better]
             bt[i_pt[sel][better]] = t_opt[sel][better]
+
+        if fast:
+            # the best-bound cell of each point first, then only the cells that can beat it
+            top = np.argmax(bound, axis=1)
+            first = np.flatnonzero(bound[rows, top] > b)
+            refine(first, top[first])
+            bound[first, top[first]] = -np.inf
+        refine(*np.nonzero(bound > b[:, None]))
         best[lo:lo + len(pts)] = b
         best_t[lo:lo + len(pts)] = bt
-    return best, best_t
+        exact_out[lo:lo + len(pts)] = ex
+    return best, best_t, exact_out
 
 
 class _CellPoses:

@@ -22,6 +22,7 @@ from gearcad.core.deformation import DeformationModel, gauss_legendre, make_mode
 from gearcad.core.design import Design
 
 _SHORT_NODES, _SHORT_WEIGHTS = leggauss(5)  # for intervals of a scan cell or less
+_TABLE = 256    # nodes of the table of F over one period (panels of period/256 or less)
 
 
 @dataclass(frozen=True)
@@ -86,7 +87,8 @@ class ExactKinematics(Kinematics):
 
     ``phi = F(phi1) = (1/r_m) integral_0^phi1 sqrt(rho^2 + rho'^2)``, evaluated by 48-point
     Gauss-Legendre over at most one lobe period plus whole periods (machine precision for the
-    smooth periodic integrand).
+    smooth periodic integrand); once, at a table of nodes over one period, after which ``F``
+    anywhere is the nearest node's value plus a 5-point panel (the same to rounding).
     """
 
     principle = "exact"
@@ -96,6 +98,10 @@ class ExactKinematics(Kinematics):
         p = self.model.period
         k = np.arange(8)
         self._F_period = float(np.sum(gauss_legendre(self._dF, k * p / 8, (k + 1) * p / 8)))
+        # F at _TABLE + 1 nodes over [-p/2, p/2] (48-point rule from 0 each): F elsewhere is
+        # the nearest node's value plus a short 5-point panel, exact to rounding
+        self._nodes = np.linspace(-p / 2, p / 2, _TABLE + 1)
+        self._F_nodes = gauss_legendre(self._dF, np.zeros_like(self._nodes), self._nodes)
 
     def _dF(self, g):
         return self.model.arc_integrand(g) / self.r_m
@@ -110,7 +116,9 @@ class ExactKinematics(Kinematics):
         p = self.model.period
         k = np.floor(phi1 / p + 0.5)
         rest = phi1 - k * p
-        return k * self._F_period + gauss_legendre(self._dF, np.zeros_like(rest), rest)
+        j = np.clip(np.rint((rest + p / 2) * (_TABLE / p)).astype(np.intp), 0, _TABLE)
+        return k * self._F_period + self._F_nodes[j] + gauss_legendre(
+            self._dF, self._nodes[j], rest, _SHORT_NODES, _SHORT_WEIGHTS)
 
     def F_sorted(self, phi1):
         """F on increasing ``phi1``: F at the first point, then composite Gauss-Legendre panel
@@ -122,7 +130,10 @@ class ExactKinematics(Kinematics):
     def phi1_of_phi(self, phi):
         """Inverse of F by Newton's method (F' >= 1 - w0/r_m > 0, so it converges fast)."""
         phi = np.asarray(phi, dtype=float)
-        g = phi * 1.0
+        # start from the inverse of the node table (linear), then Newton
+        p = self.model.period
+        k = np.floor(phi / self._F_period + 0.5)
+        g = k * p + np.interp(phi - k * self._F_period, self._F_nodes, self._nodes)
         for _ in range(30):
             step = (self.F(g) - phi) / self._dF(g)
             g = g - step
