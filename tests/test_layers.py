@@ -19,7 +19,7 @@ PKG = Path(__file__).resolve().parents[1] / "gearcad"
 RANK = {"core": 0, "pictures": 1, "engineering": 2, "solids": 2, "checks": 3, "api": 4,
         "family": 5, "cli": 6, "__init__": 7, "__main__": 7}
 HEAVY = ("build123d", "OCP", "trimesh", "fcl", "matplotlib", "cadquery", "ezdxf", "shapely",
-         "manifold3d", "dask", "distributed")
+         "manifold3d", "dask", "distributed", "numba", "llvmlite")
 
 
 def module_name(path: Path) -> str:
@@ -107,18 +107,42 @@ def test_imports_run_down_the_layers():
     assert not bad, "\n".join(bad)
 
 
+#: optional compiled kernels: the one core module that may import numba, inside a function
+COMPILED = {"gearcad.core.kernels": {"numba"}}
+
+
+def top_level_imports(path: Path) -> set[str]:
+    """Top-level names of the modules imported at module level (not inside functions)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    out = set()
+    for node in tree.body:
+        if isinstance(node, ast.Import):
+            out.update(a.name.split(".")[0] for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            out.add(node.module.split(".")[0])
+    return out
+
+
 def test_core_imports_only_numpy_scipy_and_the_standard_library():
+    """numpy, scipy and the standard library; numba only in the compiled-kernel module, and
+    only lazily (inside the function that compiles the kernels)."""
     allowed = {"numpy", "scipy", "gearcad"} | set(sys.stdlib_module_names)
     bad = []
     for mod, path in modules().items():
         if layer(mod) != "core":
             continue
+        extra = COMPILED.get(mod, set())
         for imp in imports_of(path):
             top = imp.split(".")[0]
             if top == "__future__":
                 continue
-            if top not in allowed or (top == "gearcad" and not imp.startswith("gearcad.core")):
+            if (top not in allowed | extra
+                    or (top == "gearcad" and not imp.startswith("gearcad.core"))):
                 bad.append(f"{mod} imports {imp}")
+        lazy_only = top_level_imports(path) & extra
+        if lazy_only:
+            bad.append(f"{mod} imports {sorted(lazy_only)} at module level")
+    assert COMPILED.keys() <= set(modules())
     assert not bad, "\n".join(bad)
 
 
@@ -142,7 +166,18 @@ def test_core_module_loads_no_heavy_library(mod):
 
 
 def test_api_analysis_and_check_load_no_heavy_library(reference_path):
+    """The analysis and the 2D check load no CAD, mesh or plotting library; numba only for
+    the compiled contact test (and not at all with ``GEARCAD_PURE`` set)."""
     code = (f"import gearcad\nd = gearcad.Design.from_toml({str(reference_path)!r})\n"
             "a = gearcad.analyze(d, samples=201)\n"
             "r = gearcad.check(a, angles=5, coning=False)\nassert r.verdict")
-    assert _loaded_after(code) == []
+    loaded = _loaded_after(code)
+    assert {m.split(".")[0] for m in loaded} <= {"numba", "llvmlite"}
+    assert _loaded_after("import os\nos.environ['GEARCAD_PURE'] = '1'\n" + code) == []
+
+
+def test_import_gearcad_loads_no_numpy():
+    probe = "import gearcad, sys\nprint('numpy' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.split()[-1] == "False"

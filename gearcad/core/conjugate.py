@@ -333,7 +333,9 @@ def _search(kin, profile, points, cells=720, chunk=256, iters=GOLDEN_ITERATIONS,
                                                 pose.o2[1], pose.o2_t[0], pose.o2_t[1]]))
             cs = np.ascontiguousarray(np.stack([np.cos(pose.psi), np.sin(pose.psi)]))
             ker._search(np.ascontiguousarray(points), kernels.outline_params(profile), hp, cs,
-                        kernels.rim_table(rim_r, rim_l), np.ascontiguousarray(speed_o),
+                        kernels.rim_table(profile, rim_r, rim_l),
+                        kernels.rim_table(profile, rim_r, rim_l, mid=True),
+                        np.ascontiguousarray(speed_o),
                         -1.0 if decide is None else float(decide), decide is not None,
                         BRENT_XTOL, best, best_t, exact_out)
         return best, best_t, exact_out
@@ -360,8 +362,16 @@ def _search(kin, profile, points, cells=720, chunk=256, iters=GOLDEN_ITERATIONS,
         else:
             d = exact = cell_signed_distance(profile, x, y, rim_r, rim_l)
         # max(d_a, d_b), not their mean: the depth drops at once where the point leaves the
-        # cell's span, and the larger end bounds it through such a drop
-        bound = np.maximum(d[:, 1:], d[:, :-1]) + Lc * dt / 2 * 1.05
+        # cell's span, and the larger end bounds it through such a drop; where the point may
+        # cross the edge of the span inside the cell, only the far end bounds the near side,
+        # so the whole width counts
+        w = Lc * dt * 1.05
+        if fast:
+            ga, gb = gap_x[:, :-1], gap_x[:, 1:]
+            half = np.where((ga * gb <= 0) | (np.abs(ga) <= w) | (np.abs(gb) <= w), 1.0, 0.5)
+        else:
+            half = 0.5
+        bound = np.maximum(d[:, 1:], d[:, :-1]) + w * half
         rows = np.arange(len(pts))
         k1 = np.argmax(exact, axis=1)
         b = exact[rows, k1].copy()

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.polynomial.legendre import leggauss
-from scipy.optimize import brentq
 
 from gearcad.core.design import Design
 
@@ -150,6 +149,8 @@ def make_model(design: Design) -> DeformationModel:
 
     def excess(rb):
         return cls(r_m=r_m, w0=design.w0, lobes=design.lobes, r_base=rb).neutral_length() - target
+
+    from scipy.optimize import brentq   # imported here: scipy.optimize takes 0.3 s to load
 
     rb = brentq(excess, r_m - 2 * design.w0, r_m + design.w0, xtol=1e-15, rtol=1e-15)
     return cls(r_m=r_m, w0=design.w0, lobes=design.lobes, r_base=rb)

@@ -13,7 +13,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from gearcad.core.errors import SolveError
 
@@ -77,6 +76,8 @@ def fit_circle(points, name: str = "flank") -> CircleFit:
         dx, dy = q[:, 0] - p[0], q[:, 1] - p[1]
         dist = np.hypot(dx, dy)
         return np.column_stack([-dx / dist, -dy / dist, -np.ones(len(q))])
+
+    from scipy.optimize import least_squares   # imported here: it takes 0.3 s to load
 
     sol = least_squares(resid, np.r_[c0, r0], jac=jac, method="lm", xtol=1e-15, ftol=1e-15,
                         gtol=1e-15, max_nfev=200)

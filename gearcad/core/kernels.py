@@ -60,13 +60,23 @@ def outline_params(profile) -> np.ndarray:
     return p
 
 
-def rim_table(rim_right, rim_left) -> np.ndarray:
-    """Rows R, cy, E_x, E_y, M_x, M_y of the right rim, then of the left rim mirrored to
-    ``x1 > 0``, per pose: (12, M)."""
+def rim_table(profile, rim_right, rim_left, mid: bool = False) -> np.ndarray:
+    """Per pose, the rim of the right side, then that of the left side mirrored to ``x1 > 0``,
+    12 rows each: R, cy, E_x, E_y, M_x, M_y, then the unit vectors from Of to E, from the rim
+    centre to M and from the rim centre to E. ``mid``: the rims midway across each scan cell
+    (the mean of its two ends), (24, M - 1) instead of (24, M)."""
+    of = profile.Of
     rows = []
     for r, sign in ((rim_right, 1.0), (rim_left, -1.0)):
-        rows += [r.radius, r.center_y, sign * r.joint[:, 0], r.joint[:, 1], sign * r.end[:, 0],
-                 r.end[:, 1]]
+        base = [r.radius, r.center_y, sign * r.joint[:, 0], r.joint[:, 1], sign * r.end[:, 0],
+                r.end[:, 1]]
+        if mid:
+            base = [0.5 * (v[1:] + v[:-1]) for v in base]
+        R, cy, ex, ey, mx, my = base
+        rows += base
+        for vx, vy in ((ex - of[0], ey - of[1]), (mx, my - cy), (ex, ey - cy)):
+            n = np.hypot(vx, vy)
+            rows += [vx / n, vy / n]
     return np.ascontiguousarray(np.stack(rows), dtype=float)
 
 
@@ -75,68 +85,75 @@ def rim_table(rim_right, rim_left) -> np.ndarray:
 
 
 @_jit
-def _arc_distance(px, py, ox, oy, r, c0, s0, c1, s1):
-    """Distance of (px, py) from the arc about (ox, oy) of radius r from direction (c0, s0)
-    counter-clockwise to (c1, s1), less than a half turn."""
+def _arc_distance2(px, py, ox, oy, r, c0, s0, c1, s1):
+    """Squared distance of (px, py) from the arc about (ox, oy) of radius r from direction
+    (c0, s0) counter-clockwise to (c1, s1), less than a half turn."""
     wx, wy = px - ox, py - oy
     if c0 * wy - s0 * wx >= 0.0 and wx * s1 - wy * c1 >= 0.0:
-        return abs(math.sqrt(wx * wx + wy * wy) - r)
+        g = math.sqrt(wx * wx + wy * wy) - r
+        return g * g
     ex, ey = wx - r * c0, wy - r * s0
     fx, fy = wx - r * c1, wy - r * s1
-    return math.sqrt(min(ex * ex + ey * ey, fx * fx + fy * fy))
+    return min(ex * ex + ey * ey, fx * fx + fy * fy)
 
 
 @_jit
-def cell_distance(p, x, y, R, cy, ex, ey, mx, my):
-    """Signed distance of the S1 point (x, y) from the outline of the FS tooth cell, positive
-    inside; ``R, cy, ex, ey, mx, my``: the rim of the point's side (``x >= 0``: ahead, else
-    behind, mirrored), as in :func:`gearcad.core.conjugate.cell_signed_distance`."""
-    xa = abs(x)
+def _lines_distance2(p, xa, y):
+    """Squared distance of (xa, y), xa >= 0, from the half tip line and the straight piece."""
     ax, ay, ytip = p[_AX], p[_AY], p[_YTIP]
-    # half tip line (0, y_tip) -> A
     u = min(max(xa / ax, 0.0), 1.0)
     gx, gy = xa - u * ax, y - ytip - u * (ay - ytip)
     d2 = gx * gx + gy * gy
-    # straight piece B -> C
     l2 = p[_L2]
     if l2 > 0.0:
         bx, by, dx, dy = p[_BX], p[_BY], p[_DX], p[_DY]
         u = min(max(((xa - bx) * dx + (y - by) * dy) / l2, 0.0), 1.0)
         gx, gy = xa - bx - u * dx, y - by - u * dy
         d2 = min(d2, gx * gx + gy * gy)
-    dist = math.sqrt(d2)
-    # convex arc about Oa from delta_L to alpha_a
-    dist = min(dist, _arc_distance(xa, y, p[_OAX], p[_OAY], p[_RA], p[_CA0], p[_SA0], p[_CA1],
-                                   p[_SA1]))
-    # concave arc about Of from delta_L - pi to the joint E
-    ofx, ofy, rf = p[_OFX], p[_OFY], p[_RF]
-    wx, wy = ex - ofx, ey - ofy
-    wn = math.sqrt(wx * wx + wy * wy)
-    dist = min(dist, _arc_distance(xa, y, ofx, ofy, rf, p[_CF0], p[_SF0], wx / wn, wy / wn))
-    # rim arc about (0, cy) from M to E
-    vx, vy = mx, my - cy
-    vn = math.sqrt(vx * vx + vy * vy)
-    wx, wy = ex, ey - cy
-    wn = math.sqrt(wx * wx + wy * wy)
-    dist = min(dist, _arc_distance(xa, y, 0.0, cy, R, vx / vn, vy / vn, wx / wn, wy / wn))
-    # inside: under the tip line and inside the flank (concave arc continued down to E), or
-    # under the rim arc; within the cell's span
+    return d2
+
+
+@_jit
+def _inside(p, xa, y, R, cy, ey, mx):
+    """Inside the material: under the tip line and inside the flank (the concave arc continued
+    down to E), or under the rim arc; within the cell's span."""
+    if xa > mx:
+        return False
+    ry = y - cy
+    if xa * xa + ry * ry <= R * R:
+        return True
+    ytip = p[_YTIP]
+    if y > ytip or y < ey:
+        return False
     yroot = p[_YROOT]
     if y >= yroot:
-        yc = min(y, ytip)
-        if yc >= p[_BY]:
-            xf = p[_OAX] + math.sqrt(max(p[_RA] ** 2 - (yc - p[_OAY]) ** 2, 0.0))
-        elif yc <= p[_CY]:
-            xf = ofx - math.sqrt(max(rf * rf - (ofy - yc) ** 2, 0.0))
+        if y >= p[_BY]:
+            xf = p[_OAX] + math.sqrt(max(p[_RA] ** 2 - (y - p[_OAY]) ** 2, 0.0))
+        elif y <= p[_CY]:
+            xf = p[_OFX] - math.sqrt(max(p[_RF] ** 2 - (p[_OFY] - y) ** 2, 0.0))
         else:
-            xf = p[_BX] + (p[_BY] - yc) * p[_SLOPE]
+            xf = p[_BX] + (p[_BY] - y) * p[_SLOPE]
     else:
-        yc = min(max(y, ey), yroot)
-        xf = ofx - math.sqrt(max(rf * rf - (ofy - yc) ** 2, 0.0))
-    ry = y - cy
-    inside = (((y <= ytip) and (y >= ey) and (xa <= xf)) or (xa * xa + ry * ry <= R * R)) \
-        and xa <= mx
-    return dist if inside else -dist
+        xf = p[_OFX] - math.sqrt(max(p[_RF] ** 2 - (p[_OFY] - y) ** 2, 0.0))
+    return xa <= xf
+
+
+@_jit
+def cell_distance(p, x, y, rt, o, k):
+    """Signed distance of the S1 point (x, y) from the outline of the FS tooth cell, positive
+    inside, as :func:`gearcad.core.conjugate.cell_signed_distance`; the rim is column ``k`` of
+    the table ``rt`` (:func:`rim_table`), rows from ``o`` (0: right side, 12: left side)."""
+    xa = abs(x)
+    R, cy, ex, ey, mx = rt[o, k], rt[o + 1, k], rt[o + 2, k], rt[o + 3, k], rt[o + 4, k]
+    d2 = _lines_distance2(p, xa, y)
+    d2 = min(d2, _arc_distance2(xa, y, p[_OAX], p[_OAY], p[_RA], p[_CA0], p[_SA0], p[_CA1],
+                                p[_SA1]))
+    d2 = min(d2, _arc_distance2(xa, y, p[_OFX], p[_OFY], p[_RF], p[_CF0], p[_SF0],
+                                rt[o + 6, k], rt[o + 7, k]))
+    d2 = min(d2, _arc_distance2(xa, y, 0.0, cy, R, rt[o + 8, k], rt[o + 9, k], rt[o + 10, k],
+                                rt[o + 11, k]))
+    dist = math.sqrt(d2)
+    return dist if _inside(p, xa, y, R, cy, ey, mx) else -dist
 
 
 @_jit
@@ -159,22 +176,16 @@ def _pose_in_cell(hp, c, t):
 
 
 @_jit
-def _depth_in_cell(p, hp, rims, c, px, py, t):
+def _depth_in_cell(p, hp, rmid, c, px, py, t):
     psi, ox, oy = _pose_in_cell(hp, c, t)
     cs, sn = math.cos(psi), math.sin(psi)
     dx, dy = px - ox, py - oy
     x, y = dx * cs - dy * sn, dx * sn + dy * cs
-    o = 0 if x >= 0.0 else 6
-    return cell_distance(p, x, y, 0.5 * (rims[o, c] + rims[o, c + 1]),
-                         0.5 * (rims[o + 1, c] + rims[o + 1, c + 1]),
-                         0.5 * (rims[o + 2, c] + rims[o + 2, c + 1]),
-                         0.5 * (rims[o + 3, c] + rims[o + 3, c + 1]),
-                         0.5 * (rims[o + 4, c] + rims[o + 4, c + 1]),
-                         0.5 * (rims[o + 5, c] + rims[o + 5, c + 1]))
+    return cell_distance(p, x, y, rmid, 0 if x >= 0.0 else 12, c)
 
 
 @_jit
-def _brent_max(p, hp, rims, c, px, py, fa, fb, lip, floor, xtol):
+def _brent_max(p, hp, rmid, c, px, py, fa, fb, lip, floor, xtol):
     """Largest depth of (px, py) in scan cell ``c`` by Brent's method (parabolic steps,
     golden-section fallback) with a Lipschitz exit: the search stops as soon as the bracket's
     bound (its larger end value plus ``lip`` times half its width) cannot beat ``floor``.
@@ -183,7 +194,7 @@ def _brent_max(p, hp, rims, c, px, py, fa, fb, lip, floor, xtol):
     a = hp[0, c]
     b = hp[0, c + 1]
     x = a + gold * (b - a)
-    fx = _depth_in_cell(p, hp, rims, c, px, py, x)
+    fx = _depth_in_cell(p, hp, rmid, c, px, py, x)
     w, fw, v, fv = x, fx, x, fx
     d = 0.0
     e = 0.0
@@ -216,7 +227,7 @@ def _brent_max(p, hp, rims, c, px, py, fa, fb, lip, floor, xtol):
             e = (a - x) if x >= xm else (b - x)
             d = gold * e
         u = x + d if abs(d) >= xtol else x + (xtol if d > 0.0 else -xtol)
-        fu = _depth_in_cell(p, hp, rims, c, px, py, u)
+        fu = _depth_in_cell(p, hp, rmid, c, px, py, u)
         if fu >= fx:
             if u >= x:
                 a, fa = x, fx
@@ -236,71 +247,295 @@ def _brent_max(p, hp, rims, c, px, py, fa, fb, lip, floor, xtol):
 
 
 @_jit
-def _search(pts, p, hp, cs, rims, speed, tol, decide, xtol, out_d, out_t, out_exact):
-    """The contact test of every point (docs/theory.md section 4): the scan over the poses of
-    ``hp`` with box bounds for far poses, the decision, and the refinement of the cells whose
-    Lipschitz bound can beat the best value so far, best bound first. ``cs``: rows cos psi,
-    sin psi of the scan poses; ``speed``: |o2_t|. ``decide``: stop at a cover deeper than
-    ``tol`` (the depth is then a lower bound, ``out_exact`` False)."""
+def _sector_margin(px, py, ox, oy, c0, s0, c1, s1):
+    """How far (px, py) lies inside the sector about (ox, oy) from direction (c0, s0)
+    counter-clockwise to (c1, s1) (less than a half turn): the smaller distance to its two
+    boundary lines, negative outside."""
+    wx, wy = px - ox, py - oy
+    return min(c0 * wy - s0 * wx, wx * s1 - wy * c1)
+
+
+@_jit
+def _flank_regime(p, x, y, rt, o, k, reach):
+    """Whether everywhere within ``reach`` of the S1 point (x, y) the signed distance to the
+    cell outline is that of one flank arc, ``sigma (rho - |q - O|)`` (convex arc: sigma = 1,
+    material inside its circle; concave arc: sigma = -1): the point stays on its side of the
+    tooth axis and inside the cell's span, inside the arc's sector (so that the arc's nearest
+    point is inside the arc), and every other piece of the outline is farther than the arc by
+    more than ``2 reach``. Returns (ok, sigma, ox, oy, rho); ``ok`` says only that the
+    distance is the arc's, the caller checks the sign."""
+    xa = abs(x)
+    R, cy, mx = rt[o, k], rt[o + 1, k], rt[o + 4, k]
+    if xa <= reach or xa + reach >= mx:
+        return False, 0.0, 0.0, 0.0, 0.0
+    d_lines = math.sqrt(_lines_distance2(p, xa, y))
+    ofx, ofy, rf = p[_OFX], p[_OFY], p[_RF]
+    ce, se = rt[o + 6, k], rt[o + 7, k]
+    d_conc = math.sqrt(_arc_distance2(xa, y, ofx, ofy, rf, p[_CF0], p[_SF0], ce, se))
+    d_conv = math.sqrt(_arc_distance2(xa, y, p[_OAX], p[_OAY], p[_RA], p[_CA0], p[_SA0],
+                                      p[_CA1], p[_SA1]))
+    d_rim = math.sqrt(_arc_distance2(xa, y, 0.0, cy, R, rt[o + 8, k], rt[o + 9, k],
+                                     rt[o + 10, k], rt[o + 11, k]))
+    if d_conv <= d_conc:
+        other = min(d_lines, d_conc, d_rim)
+        if (other > d_conv + 2.0 * reach and _sector_margin(
+                xa, y, p[_OAX], p[_OAY], p[_CA0], p[_SA0], p[_CA1], p[_SA1]) > reach):
+            return True, 1.0, p[_OAX], p[_OAY], p[_RA]
+    else:
+        other = min(d_lines, d_conv, d_rim)
+        if (other > d_conc + 2.0 * reach
+                and _sector_margin(xa, y, ofx, ofy, p[_CF0], p[_SF0], ce, se) > reach):
+            return True, -1.0, ofx, ofy, rf
+    return False, 0.0, 0.0, 0.0, 0.0
+
+
+@_jit
+def _cubic_bounds(c0, c1, c2, c3):
+    """Bounds of |f'| and |f''| over s in [0, 1] of the cubic in Hermite form (values
+    c0, c2 and scaled slopes c1, c3 at s = 0, 1), per unit s."""
+    # monomial coefficients of f(s) = m0 + m1 s + m2 s^2 + m3 s^3
+    m1 = c1
+    m2 = -3.0 * c0 - 2.0 * c1 + 3.0 * c2 - c3
+    m3 = 2.0 * c0 + c1 - 2.0 * c2 + c3
+    return abs(m1) + 2.0 * abs(m2) + 3.0 * abs(m3), 2.0 * abs(m2) + 6.0 * abs(m3)
+
+
+@_jit
+def _cell_motion_bounds(hp, c):
+    """Bounds over scan cell ``c`` of |psi'|, |psi''|, |o2'| and |o2''| of the Hermite cubics
+    of the poses."""
+    h = hp[0, c + 1] - hp[0, c]
+    p1, p2 = _cubic_bounds(hp[1, c], hp[2, c] * h, hp[1, c + 1], hp[2, c + 1] * h)
+    x1, x2 = _cubic_bounds(hp[3, c], hp[5, c] * h, hp[3, c + 1], hp[5, c + 1] * h)
+    y1, y2 = _cubic_bounds(hp[4, c], hp[6, c] * h, hp[4, c + 1], hp[6, c + 1] * h)
+    return (p1 / h, p2 / (h * h), math.sqrt(x1 * x1 + y1 * y1) / h,
+            math.sqrt(x2 * x2 + y2 * y2) / (h * h))
+
+
+@_jit
+def _second_order_bound(p, hp, cs, rt, ka, kb, px, py, da, db, p1, p2, o1, o2):
+    """An upper bound of the depth of (px, py) between scan poses ``ka`` and ``kb`` from the
+    values ``da, db`` and the slopes at the two ends, where the depth is one flank arc's signed
+    distance over the whole interval (:func:`_flank_regime`): ``d(t) <= d_k + d'_k (t - t_k)
+    + K (t - t_k)^2 / 2`` from either end, with ``K`` the bound of the point's acceleration in
+    the tooth frame (convex arc: the depth is a concave function of the point) plus
+    ``V^2 / r_min`` for the concave arc. ``p1, p2, o1, o2``: bounds over the interval of
+    |psi'|, |psi''|, |o2'|, |o2''|. Returns +inf where the regime does not hold."""
+    h = hp[0, kb] - hp[0, ka]
+    lever = 0.0
+    for k in (ka, kb):
+        dx, dy = px - hp[3, k], py - hp[4, k]
+        lever = max(lever, math.sqrt(dx * dx + dy * dy))
+    lever += o1 * h
+    speed = p1 * lever + o1
+    acc = (p2 + p1 * p1) * lever + 2.0 * p1 * o1 + o2
+    reach = 1.01 * speed * h
+    vals = np.empty(2)
+    slopes = np.empty(2)
+    kk = 0.0
+    for j in range(2):
+        k = ka if j == 0 else kb
+        dx, dy = px - hp[3, k], py - hp[4, k]
+        x = dx * cs[0, k] - dy * cs[1, k]
+        y = dx * cs[1, k] + dy * cs[0, k]
+        ok, sigma, ox, oy, rho = _flank_regime(p, x, y, rt, 0 if x >= 0.0 else 12, k, reach)
+        if not ok:
+            return np.inf
+        d_end = da if j == 0 else db
+        xa = abs(x)
+        wx, wy = xa - ox, y - oy
+        r = math.sqrt(wx * wx + wy * wy)
+        hv = sigma * (rho - r)
+        if hv * d_end < 0.0 or abs(abs(hv) - abs(d_end)) > 1e-12:
+            return np.inf
+        # velocity of the point in the tooth frame (x mirrored with the side)
+        vx = -hp[2, k] * y - (cs[0, k] * hp[5, k] - cs[1, k] * hp[6, k])
+        vy = hp[2, k] * x - (cs[1, k] * hp[5, k] + cs[0, k] * hp[6, k])
+        if x < 0.0:
+            vx = -vx
+        vals[j] = hv
+        slopes[j] = -sigma * (wx * vx + wy * vy) / r
+        if sigma < 0.0:
+            kk = max(kk, speed * speed / (r - reach))
+    K = acc + kk
+    ha, hb = vals[0], vals[1]
+    sa, sb = slopes[0], slopes[1]
+    pa_a, pb_b = ha, hb
+    pa_b = ha + sa * h + 0.5 * K * h * h
+    pb_a = hb - sb * h + 0.5 * K * h * h
+    u = max(min(pa_a, pb_a), min(pa_b, pb_b))
+    fa, fb = pa_a - pb_a, pa_b - pb_b
+    if fa * fb < 0.0:
+        tc = h * fa / (fa - fb)
+        u = max(u, ha + sa * tc + 0.5 * K * tc * tc)
+    return u
+
+
+@_jit
+def _scan_value(p, hp, cs, rt, px, py, k, thr):
+    """Depth at scan pose ``k``: exact when the point is within ``thr`` of the cell's box,
+    else minus the distance to the box (a bound from above). Returns (value, exact, gap),
+    ``gap`` = |x1| - x_M, how far the point lies beyond the cell's span (negative inside)."""
+    dx, dy = px - hp[3, k], py - hp[4, k]
+    x = dx * cs[0, k] - dy * cs[1, k]
+    y = dx * cs[1, k] + dy * cs[0, k]
+    gap = x - rt[4, k] if x >= 0.0 else -x - rt[16, k]
+    gx = max(gap, 0.0)
+    gy = max(y - p[_YTIP], 0.0)
+    box = math.sqrt(gx * gx + gy * gy)
+    if box > thr:
+        return -box, False, gap
+    return cell_distance(p, x, y, rt, 0 if x >= 0.0 else 12, k), True, gap
+
+
+@_jit
+def _half(gap_a, gap_b, reach):
+    """The share of an interval's width in its Lipschitz bound: one half where the depth is
+    continuous over it, the whole width where the point may cross the edge of the cell's span
+    inside it (the depth jumps there, and only the far end bounds it)."""
+    if gap_a * gap_b <= 0.0 or abs(gap_a) <= reach or abs(gap_b) <= reach:
+        return 1.0
+    return 0.5
+
+
+@_jit
+def _search(pts, p, hp, cs, rt, rmid, speed, tol, decide, xtol, out_d, out_t, out_exact):
+    """The contact test of every point (docs/theory.md section 4).
+
+    A coarse scan every ``G`` poses bounds each group of ``G`` scan cells: the larger end
+    value plus the group's Lipschitz bound times half its width, or, where one flank arc is
+    nearest over the whole group, the second-order bound of :func:`_second_order_bound`. The
+    groups that can beat the best value are scanned at every pose, and their cells whose bound
+    (the smaller of the two) can beat it are refined by :func:`_brent_max`, best bound first,
+    each against the best value so far. Poses far from the cell's box take the box distance (a
+    bound from above). ``cs``: rows cos psi, sin psi of the scan poses; ``rt``, ``rmid``: the
+    rims at the poses and across the cells (:func:`rim_table`); ``speed``: |o2_t|.
+    ``decide``: stop at the first cover deeper than ``tol`` (the depth is then a lower bound,
+    ``out_exact`` False)."""
+    G = 8
     m = hp.shape[1]
     dt = hp[0, 1] - hp[0, 0]
+    ng = (m - 1 + G - 1) // G
+    # point-independent bounds of the motion per cell and per group
+    cb = np.empty((4, m - 1))
+    for c in range(m - 1):
+        b1, b2, b3, b4 = _cell_motion_bounds(hp, c)
+        cb[0, c], cb[1, c], cb[2, c], cb[3, c] = b1, b2, b3, b4
+    gb = np.zeros((4, ng))
+    gpsi = np.zeros(ng)
+    gspd = np.zeros(ng)
+    for c in range(m - 1):
+        g = c // G
+        for r in range(4):
+            gb[r, g] = max(gb[r, g], cb[r, c])
+        gpsi[g] = max(gpsi[g], abs(hp[2, c]), abs(hp[2, c + 1]))
+        gspd[g] = max(gspd[g], speed[c], speed[c + 1])
+    psimax = np.abs(hp[2]).max()
+    spdmax = speed.max()
+    omax = 0.0
+    for k in range(m):
+        omax = max(omax, math.sqrt(hp[3, k] ** 2 + hp[4, k] ** 2))
     d = np.empty(m)
-    lip = np.empty(m)
-    exact = np.empty(m, dtype=np.bool_)
-    box = np.empty(m)
+    gaps = np.empty(m)
+    lever = np.empty(m)
+    done = np.zeros(m, dtype=np.bool_)
+    gbound = np.empty(ng)
     bound = np.empty(m - 1)
+    cells = np.empty(m - 1, dtype=np.int64)
     for i in range(pts.shape[0]):
         px, py = pts[i, 0], pts[i, 1]
-        lmax = 0.0
+        # the distance below which a pose gets the exact depth: twice a bound of the point's
+        # speed relative to the tooth over one cell
+        thr = 2.0 * (psimax * (math.sqrt(px * px + py * py) + omax) + spdmax) * dt
         for k in range(m):
-            dx, dy = px - hp[3, k], py - hp[4, k]
-            x = dx * cs[0, k] - dy * cs[1, k]
-            y = dx * cs[1, k] + dy * cs[0, k]
-            lip[k] = abs(hp[2, k]) * math.sqrt(dx * dx + dy * dy) + speed[k]
-            lmax = max(lmax, lip[k])
-            gx = x - rims[4, k] if x >= 0.0 else -x - rims[10, k]
-            gx = max(gx, 0.0)
-            gy = max(y - p[_YTIP], 0.0)
-            box[k] = math.sqrt(gx * gx + gy * gy)
-            d[k] = x          # keep the S1 point for the exact distances below
-            exact[k] = False
-        near_any = False
-        for k in range(m):
-            if box[k] <= 2.0 * lmax * dt:
-                near_any = True
-                break
+            done[k] = False
         best = -np.inf
         kbest = 0
+        decided = False
+        # coarse scan
+        for g in range(ng + 1):
+            k = min(g * G, m - 1)
+            v, ex, gp = _scan_value(p, hp, cs, rt, px, py, k, thr)
+            d[k] = v
+            gaps[k] = gp
+            done[k] = True
+            if ex and v > best:
+                best, kbest = v, k
+                if decide and best > tol:
+                    decided = True
+                    break
+        if not decided and best == -np.inf:
+            # no pose near the box: every pose exact
+            for k in range(m):
+                v, ex, gp = _scan_value(p, hp, cs, rt, px, py, k, np.inf)
+                d[k] = v
+                gaps[k] = gp
+                done[k] = True
+                if v > best:
+                    best, kbest = v, k
+            decided = decide and best > tol
+        out_t[i] = hp[0, kbest]
+        if decided:
+            out_d[i] = best
+            out_exact[i] = False
+            continue
         for k in range(m):
-            if box[k] <= 2.0 * lmax * dt or not near_any:
-                x = d[k]
-                dx, dy = px - hp[3, k], py - hp[4, k]
-                y = dx * cs[1, k] + dy * cs[0, k]
-                o = 0 if x >= 0.0 else 6
-                d[k] = cell_distance(p, x, y, rims[o, k], rims[o + 1, k], rims[o + 2, k],
-                                     rims[o + 3, k], rims[o + 4, k], rims[o + 5, k])
-                exact[k] = True
-                if d[k] > best:
-                    best = d[k]
-                    kbest = k
-            else:
-                d[k] = -box[k]
+            if done[k]:
+                lever[k] = math.sqrt((px - hp[3, k]) ** 2 + (py - hp[4, k]) ** 2)
+        for g in range(ng):
+            a = g * G
+            b = min(a + G, m - 1)
+            # the Lipschitz bound over the group: the lever grows by at most |o2_t| (b - a) dt
+            lg = gpsi[g] * (max(lever[a], lever[b]) + gspd[g] * (b - a) * dt) + gspd[g]
+            w = lg * (b - a) * dt * 1.05
+            gbound[g] = max(d[a], d[b]) + w * _half(gaps[a], gaps[b], w)
+            if gbound[g] > best:
+                gbound[g] = min(gbound[g], _second_order_bound(
+                    p, hp, cs, rt, a, b, px, py, d[a], d[b], gb[0, g], gb[1, g], gb[2, g],
+                    gb[3, g]))
+        # fine scan of the groups that can beat the best value
+        for g in range(ng):
+            if gbound[g] <= best:
+                continue
+            for k in range(g * G + 1, min(g * G + G, m - 1)):
+                v, ex, gp = _scan_value(p, hp, cs, rt, px, py, k, thr)
+                d[k] = v
+                gaps[k] = gp
+                done[k] = True
+                lever[k] = math.sqrt((px - hp[3, k]) ** 2 + (py - hp[4, k]) ** 2)
+                if ex and v > best:
+                    best, kbest = v, k
         out_t[i] = hp[0, kbest]
         if decide and best > tol:
             out_d[i] = best
             out_exact[i] = False
             continue
-        for k in range(m - 1):
-            lc = max(lip[k], lip[k + 1])
-            bound[k] = max(d[k], d[k + 1]) + lc * dt / 2 * 1.05
-        order = np.argsort(-bound)
+        nc = 0
+        for c in range(m - 1):
+            if gbound[c // G] > best and done[c] and done[c + 1]:
+                lc = abs(hp[2, c]) * max(lever[c], lever[c + 1]) + max(speed[c], speed[c + 1])
+                lc = max(lc, abs(hp[2, c + 1]) * max(lever[c], lever[c + 1])
+                         + max(speed[c], speed[c + 1]))
+                w = lc * dt * 1.05
+                bc = max(d[c], d[c + 1]) + w * _half(gaps[c], gaps[c + 1], w)
+                if bc > best:
+                    bc = min(bc, _second_order_bound(p, hp, cs, rt, c, c + 1, px, py, d[c],
+                                                     d[c + 1], cb[0, c], cb[1, c], cb[2, c],
+                                                     cb[3, c]))
+                if bc > best:
+                    cells[nc] = c
+                    bound[nc] = -bc
+                    nc += 1
+        order = np.argsort(bound[:nc])
         stopped = False
-        for j in range(m - 1):
-            c = order[j]
-            if bound[c] <= best:
+        for j in range(nc):
+            c = cells[order[j]]
+            if -bound[order[j]] <= best:
                 break
-            lc = max(lip[c], lip[c + 1]) * 1.05
-            t, v = _brent_max(p, hp, rims, c, px, py, d[c], d[c + 1], lc, best, xtol)
+            lc = (max(abs(hp[2, c]), abs(hp[2, c + 1])) * max(lever[c], lever[c + 1])
+                  + max(speed[c], speed[c + 1])) * 1.05
+            lc *= 2.0 * _half(gaps[c], gaps[c + 1], lc * dt)
+            t, v = _brent_max(p, hp, rmid, c, px, py, d[c], d[c + 1], lc, best, xtol)
             if v > best:
                 best = v
                 out_t[i] = t
