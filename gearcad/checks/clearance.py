@@ -53,6 +53,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from gearcad.core.geometry2d import Arc, Line, rotate_chain
+from gearcad.core import kernels
 from gearcad.core.conjugate import refine_brackets
 from gearcad.core.kinematics import ExactKinematics, Pose
 from gearcad.core.rim import RimArcs, rim_arcs
@@ -86,6 +87,16 @@ class RegionSDF:
 
     def __call__(self, pts: np.ndarray) -> np.ndarray:
         pts = np.asarray(pts, dtype=float)
+        ker = kernels.compiled()
+        if ker is not None:
+            if not hasattr(self, "_table"):
+                self._table = kernels.chain_table(self.chain)
+            flat = pts.reshape(-1, 2)
+            out = np.empty(flat.shape[0])
+            ker._region_sdf(np.ascontiguousarray(flat[:, 0]), np.ascontiguousarray(flat[:, 1]),
+                            self._table, np.ascontiguousarray(self.vertices, dtype=float),
+                            self.vertex_sign, out)
+            return out.reshape(pts.shape[:-1])
         px, py = pts[..., 0], pts[..., 1]
         dv = [np.sqrt((px - vx) ** 2 + (py - vy) ** 2) for vx, vy in self.vertices]
         best = np.full(px.shape, np.inf)

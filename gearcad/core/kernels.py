@@ -546,9 +546,78 @@ def _search(pts, p, hp, cs, rt, rmid, speed, tol, decide, xtol, out_d, out_t, ou
         out_exact[i] = not stopped
 
 
+# ---------------------------------------------------------------------------------------------
+# signed distance to a chain of arcs and lines (the CS window of the 2D clearance check)
+
+
+def chain_table(chain) -> np.ndarray:
+    """The primitives of a chain as rows kind (0 line, 1 arc), start x, y, end x, y, centre
+    x, y, radius, sweep sign: (n, 9)."""
+    from gearcad.core.geometry2d import Arc
+
+    rows = []
+    for prim in chain:
+        sx, sy = prim.start
+        ex, ey = prim.end
+        if isinstance(prim, Arc):
+            cx, cy = prim.center
+            rows.append((1.0, sx, sy, ex, ey, cx, cy, prim.radius,
+                         1.0 if prim.sweep >= 0 else -1.0))
+        else:
+            rows.append((0.0, sx, sy, ex, ey, 0.0, 0.0, 0.0, 0.0))
+    return np.ascontiguousarray(np.array(rows, dtype=float).reshape(-1, 9))
+
+
+@_jit
+def _region_sdf(px, py, tab, vertices, vsign, out):
+    """Signed distance of the points (px, py) to the chain ``tab`` (:func:`chain_table`),
+    positive on the right of it: the loop of :class:`gearcad.checks.clearance.RegionSDF`, one
+    point at a time."""
+    n = tab.shape[0]
+    for i in range(px.shape[0]):
+        x, y = px[i], py[i]
+        best = np.inf
+        signed = 0.0
+        vx, vy = x - vertices[0, 0], y - vertices[0, 1]
+        ds = math.sqrt(vx * vx + vy * vy)
+        for j in range(n):
+            sx, sy, ex, ey = tab[j, 1], tab[j, 2], tab[j, 3], tab[j, 4]
+            vx, vy = x - vertices[j + 1, 0], y - vertices[j + 1, 1]
+            de = math.sqrt(vx * vx + vy * vy)
+            if tab[j, 0] == 1.0:
+                cx, cy, sg = tab[j, 5], tab[j, 6], tab[j, 8]
+                rx, ry = x - cx, y - cy
+                r = math.sqrt(rx * rx + ry * ry)
+                on = (sg * ((sx - cx) * ry - (sy - cy) * rx) >= 0.0
+                      and sg * (rx * (ey - cy) - ry * (ex - cx)) >= 0.0)
+                ext = sg * (r - tab[j, 7])
+            else:
+                dx, dy = ex - sx, ey - sy
+                l2 = dx * dx + dy * dy
+                u = ((x - sx) * dx + (y - sy) * dy) / l2
+                on = u >= 0.0 and u <= 1.0
+                ext = -(dx * (y - sy) - dy * (x - sx)) / math.sqrt(l2)
+            use_s = ds <= de
+            if on:
+                d = abs(ext)
+            else:
+                d = ds if use_s else de
+            if d < best:
+                vs = vsign[j] if use_s else vsign[j + 1]
+                if on or vs == 0.0:
+                    sgn = 1.0 if ext > 0.0 else (-1.0 if ext < 0.0 else 0.0)
+                else:
+                    sgn = vs
+                best = d
+                signed = sgn * d
+            ds = de
+        out[i] = signed
+
+
 def compiled():
-    """The compiled copy of this module (its ``cell_distance`` and ``_search`` are numba
-    functions), or None when numba is missing or ``GEARCAD_PURE`` is set."""
+    """The compiled copy of this module (its ``cell_distance``, ``_search`` and
+    ``_region_sdf`` are numba functions), or None when numba is missing or ``GEARCAD_PURE`` is
+    set."""
     if "ns" in _STATE:
         return _STATE["ns"]
     ns = None
