@@ -142,7 +142,10 @@ def version() -> str:
         return "unknown"
 
 
-def _parser() -> argparse.ArgumentParser:
+def _parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every command; with ``only``, the modules of the other commands are not
+    imported (their subparsers carry the help line only), so that a command loads only what
+    it needs."""
     p = _Parser(
         prog="gearcad", epilog=EPILOG,
         description="gearcad: harmonic drive gears with double-circular-arc teeth: exact "
@@ -154,6 +157,8 @@ def _parser() -> argparse.ArgumentParser:
     for name, (module, helptext) in COMMANDS.items():
         sp = sub.add_parser(name, help=helptext, description=helptext, epilog=EPILOG,
                             formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+        if only is not None and name != only:
+            continue
         try:
             mod = importlib.import_module(module)
         except ModuleNotFoundError as exc:  # an optional layer is not installed
@@ -177,7 +182,9 @@ def _write_status(exc: GearcadError) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = _parser()
+    given = sys.argv[1:] if argv is None else list(argv)
+    command = next((a for a in given if not a.startswith("-")), None)
+    parser = _parser(command if command in COMMANDS else None)
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:   # a bad flag (one line already printed), --help, --version

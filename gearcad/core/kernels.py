@@ -1,7 +1,9 @@
-"""Compiled kernels of the contact test (docs/theory.md section 4, "The contact test").
+"""Compiled kernels of the contact test (docs/theory.md section 4, "The contact test") and of
+the 2D clearance check's signed distance to the CS window (section 6).
 
-The per-point signed distance to the FS tooth cell and the search for a point's deepest
-penetration over the poses of one lobe, written once as scalar Python on plain floats and
+The per-point signed distance to the FS tooth cell, the search for a point's deepest
+penetration over the poses of one lobe (scan, bounds, decision and refinement) and the signed
+distance to a chain of arcs and lines, written once as scalar Python on plain floats and
 arrays. With numba installed (``gearcad[fast]``) they are compiled on first use
 (``cache=True``: a fresh process loads the machine code from ``__pycache__`` instead of
 compiling it again); without numba, or with ``GEARCAD_PURE=1`` in the environment,
@@ -12,7 +14,7 @@ numba is imported here only, and only when a kernel is first asked for: importin
 loads numpy and scipy only.
 
 The cell outline is passed as one float array (:func:`outline_params`) and the rims of the
-scan poses as a (12, M) table (:func:`rim_table`), so that the kernels take arrays and floats
+scan poses as a (24, M) table (:func:`rim_table`), so that the kernels take arrays and floats
 only. No ``arctan2``: whether a point's nearest point on an arc lies inside the arc is decided
 by the signs of two cross products with the arc's end directions (every arc of the outline
 spans less than a half turn).
@@ -144,7 +146,7 @@ def cell_distance(p, x, y, rt, o, k):
     inside, as :func:`gearcad.core.conjugate.cell_signed_distance`; the rim is column ``k`` of
     the table ``rt`` (:func:`rim_table`), rows from ``o`` (0: right side, 12: left side)."""
     xa = abs(x)
-    R, cy, ex, ey, mx = rt[o, k], rt[o + 1, k], rt[o + 2, k], rt[o + 3, k], rt[o + 4, k]
+    R, cy, ey, mx = rt[o, k], rt[o + 1, k], rt[o + 3, k], rt[o + 4, k]
     d2 = _lines_distance2(p, xa, y)
     d2 = min(d2, _arc_distance2(xa, y, p[_OAX], p[_OAY], p[_RA], p[_CA0], p[_SA0], p[_CA1],
                                 p[_SA1]))
@@ -356,6 +358,8 @@ def _second_order_bound(p, hp, cs, rt, ka, kb, px, py, da, db, p1, p2, o1, o2):
         vals[j] = hv
         slopes[j] = -sigma * (wx * vx + wy * vy) / r
         if sigma < 0.0:
+            if r <= 2.0 * reach:
+                return np.inf
             kk = max(kk, speed * speed / (r - reach))
     K = acc + kk
     ha, hb = vals[0], vals[1]
