@@ -43,14 +43,17 @@ def kinematic_equation(x1, y1, nx, ny, psi, psi_t, o2x_t, o2y_t):
 
 
 def scan_matrix(x1, y1, nx, ny, psi, psi_t, o2x_t, o2y_t):
-    """The meshing function on a grid, reduced to S1 so that it is one (N, 3) x (3, M) product:
+    """The meshing function on a grid, reduced to S1 so that it is an (N, 3) x (3, M) product:
     ``f = (nx y1 - ny x1) psi_t + n1 . R(psi)^T o2_t`` (identical to both forms above)."""
     c, s = np.cos(psi), np.sin(psi)
     qx = c * o2x_t - s * o2y_t
     qy = s * o2x_t + c * o2y_t
-    left = np.stack([nx * y1 - ny * x1, nx, ny], axis=1)
-    right = np.stack([psi_t, qx, qy])
-    return left @ right
+    # the three terms summed here rather than by a BLAS product: a multi-threaded BLAS spins
+    # its threads after so small an inner dimension, and slows the single-threaded work after
+    f = (nx * y1 - ny * x1)[:, None] * psi_t
+    f += nx[:, None] * qx
+    f += ny[:, None] * qy
+    return f
 
 
 THEORIES = {"envelope": envelope_equation, "kinematic": kinematic_equation}
