@@ -10,7 +10,8 @@ aim where there is one:
    current modules, against the current ``contact_test``, compiled and numpy), and the
    exhaustive search for scale.
 2. In fresh processes, REV and the current tree interleaved: ``import gearcad``, the first
-   analysis after the imports, the warm analysis (roots, contact test, fits), one synthesis
+   analysis after the imports (which now include neither scipy.optimize nor numba: both load
+   on first use), imports and first analysis together, the warm analysis (roots, contact test, fits), one synthesis
    evaluation (the analysis plus a 2D sweep at 61 WG angles), and ``gearcad analyze`` as a
    whole process.
 3. The compiled kernel's cold cost: the first contact test in a fresh process with numba's
@@ -63,7 +64,7 @@ n = int(sys.argv[2])
 warm = timed(lambda: analyze(d), n)
 syn = timed(synthesis, max(n // 2, 1))
 print(json.dumps({"import": (w1 - w0, c1 - c0), "first": (w3 - w2, c3 - c2), "warm": warm,
-                  "synthesis": syn}))
+                  "synthesis": syn, "to_first": (w3 - w0, c3 - c0)}))
 """
 
 FIRST_CONTACT = """
@@ -190,6 +191,8 @@ def main(argv=None) -> int:
         row("import gearcad", med("before", "import"), med("after", "import"), 0.25)
         row("first analysis after the imports", med("before", "first"), med("after", "first"),
             0.10)
+        row("  imports and first analysis together", med("before", "to_first"),
+            med("after", "to_first"))
         row("warm analysis (roots, contact, fits)", med("before", "warm"), med("after", "warm"),
             0.06)
         row("synthesis evaluation (+ 2D sweep, 61 angles)", med("before", "synthesis"),

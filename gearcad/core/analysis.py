@@ -137,9 +137,9 @@ def fs_root_path_radius(kin: Kinematics, profile: ToothProfile, cells: int = 200
     neutral curve offset by ``ds``) and the joint E where the flank meets it
     (:mod:`gearcad.core.rim`)."""
     lo, hi = kin.lobe
-    phi = kin.pose(np.linspace(lo, hi, cells), increasing=True).phi
-    rim = rim_arcs(kin, profile, phi, ahead=True)
-    pose = kin.pose_at_phi(phi)
+    pose = kin.pose(np.linspace(lo, hi, cells), increasing=True)
+    phi = pose.phi
+    rim = rim_arcs(kin, profile, phi, ahead=True, pose0=pose)
     c, s = np.cos(pose.psi), np.sin(pose.psi)
     ex, ey = rim.joint[:, 0], rim.joint[:, 1]
     x2 = ex * c + ey * s + pose.o2[0]

@@ -317,8 +317,8 @@ def _search(kin, profile, points, cells=720, chunk=256, iters=GOLDEN_ITERATIONS,
     grid = _scan_grid(kin, cells)
     pose = kin.pose(grid)
     dt = grid[1] - grid[0]
-    rim_r = rim_arcs(kin, profile, pose.phi, ahead=True)
-    rim_l = rim_arcs(kin, profile, pose.phi, ahead=False)
+    rim_r = rim_arcs(kin, profile, pose.phi, ahead=True, pose0=pose)
+    rim_l = rim_arcs(kin, profile, pose.phi, ahead=False, pose0=pose)
     speed_o = np.hypot(pose.o2_t[0], pose.o2_t[1])
     n = len(points)
     best = np.empty(n)

@@ -49,15 +49,17 @@ class RimArcs:
         return self.center_y + self.radius - self.end[..., 1]
 
 
-def rim_points_s1(kin, phi, ds: float, ahead: bool = True, offset=None) -> np.ndarray:
+def rim_points_s1(kin, phi, ds: float, ahead: bool = True, offset=None,
+                  pose0=None) -> np.ndarray:
     """Exact rim points in S1 of the tooth at undeformed position ``phi`` (M,): the neutral
     point at ``phi +- offset`` (default half a tooth pitch, ``pi/z1``) offset by ``ds`` along
-    its normal, at the same instant. Returns (M, 2)."""
+    its normal, at the same instant. ``pose0``: the tooth's poses at ``phi`` where the caller
+    has them. Returns (M, 2)."""
     phi = np.atleast_1d(np.asarray(phi, dtype=float))
     d = kin.design
     off = math.pi / d.z1 if offset is None else offset
     sign = 1.0 if ahead else -1.0
-    p0 = kin.pose_at_phi(phi)
+    p0 = kin.pose_at_phi(phi) if pose0 is None else pose0
     pm = kin.pose_at_phi(phi + sign * off)
     # the mid pose is at its own instant (CS turned by (z1/z2) (phi + off)); bring it back
     delta = d.z1 / d.z2 * sign * off
@@ -71,11 +73,12 @@ def rim_points_s1(kin, phi, ds: float, ahead: bool = True, offset=None) -> np.nd
     return np.stack([dx * cp - dy * sp, dx * sp + dy * cp], axis=-1)
 
 
-def rim_arcs(kin, profile, phi, ahead: bool = True) -> RimArcs:
+def rim_arcs(kin, profile, phi, ahead: bool = True, pose0=None) -> RimArcs:
     """The rim circle and the flank-rim joint of one side at positions ``phi`` (module
-    docstring). For ``ahead=False`` the points have ``x1 < 0``."""
+    docstring). For ``ahead=False`` the points have ``x1 < 0``. ``pose0``: the tooth's poses
+    at ``phi`` where the caller has them."""
     ds = profile.tooth.ds
-    m = rim_points_s1(kin, phi, ds, ahead)
+    m = rim_points_s1(kin, phi, ds, ahead, pose0=pose0)
     x, dy = m[:, 0], m[:, 1] - ds
     dy = np.minimum(dy, -1e-15)                      # the rim is convex (always below ds)
     R = -(x * x + dy * dy) / (2 * dy)
