@@ -618,10 +618,24 @@ def _region_sdf(px, py, tab, vertices, vsign, out):
         out[i] = signed
 
 
+# ---------------------------------------------------------------------------------------------
+# the meshing function on the scan grid of the conjugate solve
+
+
+@_jit
+def _mesh_scan(a, nx, ny, psi_t, qx, qy, out):
+    """``out[i, j] = a_i psi_t_j + nx_i qx_j + ny_i qy_j``, summed in the order of the numpy
+    formulation (:func:`gearcad.core.meshing_equation.scan_matrix`): the same numbers."""
+    for i in range(out.shape[0]):
+        ai, bi, ci = a[i], nx[i], ny[i]
+        for j in range(out.shape[1]):
+            out[i, j] = ai * psi_t[j] + bi * qx[j] + ci * qy[j]
+
+
 def compiled():
-    """The compiled copy of this module (its ``cell_distance``, ``_search`` and
-    ``_region_sdf`` are numba functions), or None when numba is missing or ``GEARCAD_PURE`` is
-    set."""
+    """The compiled copy of this module (its ``cell_distance``, ``_search``, ``_region_sdf``
+    and ``_mesh_scan`` are numba functions), or None when numba is missing or ``GEARCAD_PURE``
+    is set."""
     if "ns" in _STATE:
         return _STATE["ns"]
     ns = None

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from gearcad.core import kernels
+
 
 def envelope_equation(x1, y1, tx, ty, psi, psi_t, o2x_t, o2y_t):
     """Cross product of the partial derivatives of ``r2(s, t)``."""
@@ -50,7 +52,14 @@ def scan_matrix(x1, y1, nx, ny, psi, psi_t, o2x_t, o2y_t):
     qy = s * o2x_t + c * o2y_t
     # the three terms summed here rather than by a BLAS product: a multi-threaded BLAS spins
     # its threads after so small an inner dimension, and slows the single-threaded work after
-    f = (nx * y1 - ny * x1)[:, None] * psi_t
+    a = nx * y1 - ny * x1
+    ker = kernels.compiled()
+    if ker is not None:
+        f = np.empty((a.size, np.size(psi_t)))
+        ker._mesh_scan(*(np.ascontiguousarray(v, dtype=float) for v in (a, nx, ny, psi_t, qx,
+                                                                         qy)), f)
+        return f
+    f = a[:, None] * psi_t
     f += nx[:, None] * qx
     f += ny[:, None] * qy
     return f
