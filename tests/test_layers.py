@@ -20,7 +20,7 @@ PKG = Path(__file__).resolve().parents[1] / "gearcad"
 RANK = {"core": 0, "files": 1, "pictures": 2, "engineering": 3, "solids": 3, "checks": 4,
         "api": 5, "family": 6, "cli": 7, "__init__": 8, "__main__": 8}
 HEAVY = ("build123d", "OCP", "trimesh", "fcl", "matplotlib", "cadquery", "ezdxf", "shapely",
-         "manifold3d", "dask", "distributed")
+         "manifold3d", "dask", "distributed", "numba", "llvmlite")
 
 
 def module_name(path: Path) -> str:
@@ -108,18 +108,42 @@ def test_imports_run_down_the_layers():
     assert not bad, "\n".join(bad)
 
 
+#: optional compiled kernels: the one core module that may import numba, inside a function
+COMPILED = {"gearcad.core.kernels": {"numba"}}
+
+
+def top_level_imports(path: Path) -> set[str]:
+    """Top-level names of the modules imported at module level (not inside functions)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    out = set()
+    for node in tree.body:
+        if isinstance(node, ast.Import):
+            out.update(a.name.split(".")[0] for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            out.add(node.module.split(".")[0])
+    return out
+
+
 def test_core_imports_only_numpy_scipy_and_the_standard_library():
+    """numpy, scipy and the standard library; numba only in the compiled-kernel module, and
+    only lazily (inside the function that compiles the kernels)."""
     allowed = {"numpy", "scipy", "gearcad"} | set(sys.stdlib_module_names)
     bad = []
     for mod, path in modules().items():
         if layer(mod) != "core":
             continue
+        extra = COMPILED.get(mod, set())
         for imp in imports_of(path):
             top = imp.split(".")[0]
             if top == "__future__":
                 continue
-            if top not in allowed or (top == "gearcad" and not imp.startswith("gearcad.core")):
+            if (top not in allowed | extra
+                    or (top == "gearcad" and not imp.startswith("gearcad.core"))):
                 bad.append(f"{mod} imports {imp}")
+        lazy_only = top_level_imports(path) & extra
+        if lazy_only:
+            bad.append(f"{mod} imports {sorted(lazy_only)} at module level")
+    assert COMPILED.keys() <= set(modules())
     assert not bad, "\n".join(bad)
 
 
@@ -164,7 +188,18 @@ def test_core_module_loads_no_heavy_library(mod):
 
 
 def test_api_analysis_and_check_load_no_heavy_library(reference_path):
+    """The analysis and the 2D check load no CAD, mesh or plotting library; numba only for
+    the compiled contact test (and not at all with ``GEARCAD_PURE`` set)."""
     code = (f"import gearcad\nd = gearcad.load_design({str(reference_path)!r})\n"
             "a = gearcad.analyze(d, samples=201)\n"
             "r = gearcad.check(a, angles=5, coning=False)\nassert r.verdict")
-    assert _loaded_after(code) == []
+    loaded = _loaded_after(code)
+    assert {m.split(".")[0] for m in loaded} <= {"numba", "llvmlite"}
+    assert _loaded_after("import os\nos.environ['GEARCAD_PURE'] = '1'\n" + code) == []
+
+
+def test_import_gearcad_loads_no_numpy():
+    probe = "import gearcad, sys\nprint('numpy' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.split()[-1] == "False"
