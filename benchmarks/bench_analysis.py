@@ -48,7 +48,7 @@ from gearcad.core.analysis import analyze
 try:
     from gearcad.files.templates import load_design
 except ImportError:                          # an older tree (the baseline)
-    from gearcad.files.templates import load_design
+    from gearcad.core.design import load_design
 from gearcad.checks.clearance import ClearanceEngine, sweep
 d = load_design(sys.argv[1])
 w2, c2 = now()
@@ -76,7 +76,7 @@ from gearcad.core.analysis import analyze
 try:
     from gearcad.files.templates import load_design
 except ImportError:                          # an older tree (the baseline)
-    from gearcad.files.templates import load_design
+    from gearcad.core.design import load_design
 d = load_design(sys.argv[1])
 w, c = time.perf_counter(), time.process_time()
 analyze(d)
