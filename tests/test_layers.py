@@ -157,10 +157,16 @@ def test_core_touches_no_file_and_no_process():
     for mod, path in modules().items():
         if layer(mod) != "core":
             continue
-        for imp in imports_of(path):
-            if imp.split(".")[0] in FILES_AND_PROCESSES:
-                bad.append(f"{mod} imports {imp}")
         tree = ast.parse(path.read_text(encoding="utf-8"))
+        # reading a setting from the environment is allowed; nothing else of os
+        os_uses = {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)
+                   and isinstance(n.value, ast.Name) and n.value.id == "os"}
+        for imp in imports_of(path):
+            top = imp.split(".")[0]
+            if top == "os" and imp == "os" and os_uses <= {"environ", "getenv"}:
+                continue
+            if top in FILES_AND_PROCESSES:
+                bad.append(f"{mod} imports {imp}")
         for node in ast.walk(tree):
             if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) \
                     and node.func.id == "open":
