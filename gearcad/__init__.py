@@ -16,14 +16,14 @@ the calls that use them. Units: mm and rad.
 from __future__ import annotations
 
 from gearcad.api import (Analysis, CheckResult, PartModel, Parts, analyze, build, check,
-                         run)
+                         load, run)
 from gearcad.core.design import Design, ToothParams
 from gearcad.files.templates import load_design
 from gearcad.core.errors import BuildError, DesignError, GearcadError, SolveError
 
 __all__ = ["Analysis", "BuildError", "CheckResult", "Design", "DesignError", "GearcadError",
            "PartModel", "Parts", "SolveError", "ToothParams", "analyze", "build", "check",
-           "load_design", "run", "__version__"]
+           "load", "load_design", "run", "__version__"]
 
 
 def __getattr__(name):

@@ -200,6 +200,30 @@ def check_result(report: dict) -> CheckResult:
 
 
 # ---------------------------------------------------------------------------------------------
+# loaded behaviour
+
+
+def load(analysis: Analysis, torques=None, speeds=None, angles: int | None = None):
+    """Load sharing, torsional stiffness (K1, K2, K3), lost motion, efficiency and FS stress
+    of ``analysis.design`` (:func:`gearcad.engineering.load.loaded`): ``torques`` output
+    torques in N m (default fractions of the rated torque), ``speeds`` input speeds in rpm,
+    ``angles`` WG angles of the load-sharing solve (default ``[load] wg_angles``).
+    ``gearcad.engineering.load.loaded_section(result)`` is the report's "loaded" data."""
+    from gearcad.checks.mesh_gaps import gap_map
+    from gearcad.engineering.load import check_speeds, check_torques, load_inputs, loaded
+    from gearcad.solids.dims import part_dims
+
+    dims = part_dims(analysis.design, analysis)
+    inputs = load_inputs(analysis.design, dims)
+    if torques is not None:
+        check_torques(torques, inputs, "torques")
+    if speeds is not None:
+        check_speeds(speeds, "speeds")
+    gaps = gap_map(analysis, angles or inputs.wg_angles)
+    return loaded(analysis, gaps, dims, torques, speeds, inputs)
+
+
+# ---------------------------------------------------------------------------------------------
 # the main job
 
 STEPS = ("analyze", "build", "check")

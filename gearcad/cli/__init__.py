@@ -31,6 +31,8 @@ COMMANDS = {
     "run": ("gearcad.cli.run", "the main job: analysis, solids and checks into <out>/<name>/"),
     "family": ("gearcad.cli.family", "a whole gear family from a family template, in parallel"),
     "sensitivity": ("gearcad.cli.sensitivity", "how the CS flank moves with the tooth tolerances"),
+    "load": ("gearcad.cli.load", "loaded behaviour: stiffness, lost motion, efficiency, FS "
+                                 "stress and fatigue"),
     "render": ("gearcad.cli.render", "a shaded PNG of STL, STEP or glTF files (documentation, "
                                      "quick looks)"),
 }

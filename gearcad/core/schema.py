@@ -256,6 +256,86 @@ TOLERANCE_SECTION: dict[str, Key] = {  # template [tolerances]: +- tolerance per
 
 
 
+# loaded behaviour (gearcad load): load sharing, torsional stiffness, efficiency, FS stress
+#: the rated torque when the template gives none: the catalogue rating of a size-20 cup-type
+#: unit (34 N m at d1 = 50.8 mm, ratio 80), scaled with the cube of the pitch diameter
+RATED_TORQUE_SIZE20_NM = 34.0
+RATED_TORQUE_D1_MM = 50.8
+#: momentary (shock) limit over the rated torque, as the size-20 catalogue rates it (191 / 34)
+MOMENTARY_PER_RATED = 5.6
+#: catalogue breakpoints of the three-slope twist curve as fractions of the rated torque
+#: (size 20: T1 = 7, T2 = 25 N m at 34 N m rated)
+T1_PER_RATED = 0.2
+T2_PER_RATED = 0.73
+
+_OPT_POS = dict(required=False, default=None, check=positive)
+
+LOAD_SECTION: dict[str, Key] = {
+    "rated_torque_Nm": Key(float, **_OPT_POS,
+                           doc=f"rated output torque, N m (default {RATED_TORQUE_SIZE20_NM:g} "
+                               f"(d1 / {RATED_TORQUE_D1_MM:g} mm)^3)"),
+    "momentary_torque_Nm": Key(float, **_OPT_POS,
+                               doc=f"momentary limit, N m: a larger load is an error "
+                                   f"(default {MOMENTARY_PER_RATED:g} x rated)"),
+    "T1_Nm": Key(float, **_OPT_POS, doc=f"first breakpoint of the three-slope twist fit, N m "
+                                        f"(default {T1_PER_RATED:g} x rated)"),
+    "T2_Nm": Key(float, **_OPT_POS, doc=f"second breakpoint, N m (default {T2_PER_RATED:g} x "
+                                        f"rated)"),
+    "wg_angles": Key(int, required=False, default=24, check=between(1, 10000),
+                     doc="WG angles over one lobe period of the load-sharing solve"),
+    "friction_model": Key(str, required=False, default="film", check=one_of("film", "constant"),
+                          doc="'film': the flank friction coefficient from the film ratio "
+                              "(boundary below 1, full film above 3, linear between); "
+                              "'constant': friction"),
+    "friction": Key(float, required=False, default=0.06, check=non_negative,
+                    doc="flank friction coefficient of the 'constant' model"),
+    "friction_boundary": Key(float, required=False, default=0.1, check=non_negative,
+                             doc="flank friction coefficient at film ratio <= 1"),
+    "friction_full_film": Key(float, required=False, default=0.03, check=non_negative,
+                              doc="flank friction coefficient at film ratio >= 3"),
+    "bearing_ball_diameter": Key(float, **_OPT_POS,
+                                 doc="WG bearing ball diameter, mm (default 0.5 x "
+                                     "bearing_section)"),
+    "bearing_ball_count": Key(int, required=False, default=None, check=at_least(3),
+                              doc="WG bearing balls (default: pitch circumference / 1.25 ball "
+                                  "diameters)"),
+    "bearing_f0": Key(float, required=False, default=2.0, check=non_negative,
+                      doc="Palmgren lubrication factor f0 of the WG bearing (viscous term)"),
+    "bearing_f1": Key(float, required=False, default=0.001, check=non_negative,
+                      doc="Palmgren load factor f1 of the WG bearing"),
+    "bearing_viscosity_cSt": Key(float, **_OPT_POS,
+                                 doc="kinematic viscosity in the WG bearing, cSt (default "
+                                     "[contact] viscosity_Pa_s / 900 kg/m^3)"),
+    "no_load_torque_Nmm": Key(float, required=False, default=0.0, check=non_negative,
+                              doc="extra input torque lost at no load, N mm (seals, churning)"),
+    "cs_tooth_compliance": Key(float, required=False, default=1.0, check=non_negative,
+                               doc="CS tooth bending and shear compliance over the FS tooth's "
+                                   "at the same contact point"),
+    "root_stress_concentration": Key(float, required=False, default=1.6, check=at_least(1.0),
+                                     doc="stress-concentration factor Kt at the FS tooth root "
+                                         "(tooth load)"),
+    "rim_stress_concentration": Key(float, required=False, default=1.0, check=at_least(1.0),
+                                    doc="stress-concentration factor on the rim bending stress "
+                                        "under the tooth roots"),
+    "safety_factor_target": Key(float, required=False, default=2.5, check=positive,
+                                doc="Goodman safety factor a design is warned below"),
+}
+
+# the flexspline's strength (its elastic constants are [contact]'s E_flexspline_MPa, nu_flexspline)
+MATERIAL_SECTION: dict[str, Key] = {
+    "name": Key(str, required=False, default="steel",
+                doc="material name, for the reports (default: a Ni-Cr-Mo flexspline steel, "
+                    "SNCM439 / AISI 4340 quenched and tempered to 1200 MPa)"),
+    "ultimate_MPa": Key(float, required=False, default=1200.0, check=positive,
+                        doc="ultimate tensile strength, MPa"),
+    "yield_MPa": Key(float, required=False, default=1050.0, check=positive,
+                     doc="yield strength, MPa"),
+    "endurance_limit_MPa": Key(float, required=False, default=540.0, check=positive,
+                               doc="fully reversed endurance limit of the part as made, MPa "
+                                   "(default 0.5 ultimate x 0.9 for the machined surface)"),
+}
+
+
 
 def _merge(*tables: dict[str, dict[str, Key]]) -> dict[str, dict[str, Key]]:
     out: dict[str, dict[str, Key]] = {}
@@ -268,4 +348,5 @@ def _merge(*tables: dict[str, dict[str, Key]]) -> dict[str, dict[str, Key]]:
 #: every section of a design template ("" is the top level) and its keys
 SECTIONS: dict[str, dict[str, Key]] = _merge(
     DESIGN_SECTIONS, PART_SECTIONS,
-    {"check": CHECK_SECTION, "contact": CONTACT_SECTION, "tolerances": TOLERANCE_SECTION})
+    {"check": CHECK_SECTION, "contact": CONTACT_SECTION, "tolerances": TOLERANCE_SECTION,
+     "load": LOAD_SECTION, "material": MATERIAL_SECTION})

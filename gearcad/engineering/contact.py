@@ -171,3 +171,14 @@ def contact_quantities(analysis, inputs: ContactInputs | None = None) -> Contact
                              a=sel(a_h), p0=sel(p0), u_entrain=sel(u_e), u_slide=sel(u_s),
                              h_min=sel(h), film_ratio=sel(lam), a_over_rho=sel(a_rho),
                              warnings=tuple(warnings))
+
+
+def contact_at(load, R, u_entrain, inputs: ContactInputs) -> dict:
+    """Hertz half-width and peak pressure, EHL film and film ratio of one tooth pair carrying
+    ``load`` (N, arrays allowed) at relative radius ``R`` (mm) and entraining speed
+    ``u_entrain`` (mm/s): the load model's tooth loads in place of ``tooth_load_N``."""
+    E_star = effective_modulus(inputs.E1, inputs.nu1, inputs.E2, inputs.nu2)
+    q = np.maximum(np.asarray(load, dtype=float), 1e-300) / inputs.face_width
+    a_h, p0 = hertz_line(q, R, E_star)
+    h = dowson_higginson(inputs.alpha, inputs.eta0, u_entrain, R, 2 * E_star, q)
+    return {"a": a_h, "p0": p0, "h_min": h, "film_ratio": h / math.hypot(inputs.Ra1, inputs.Ra2)}

@@ -1,0 +1,51 @@
+"""The unloaded gap of every FS tooth, both flanks, at each WG angle: what the load-sharing
+solve of :mod:`gearcad.engineering.load` needs from the exact 2D engine (docs/theory.md
+section 8).
+
+The gap of a flank is its circumferential backlash (:meth:`ClearanceEngine.backlash`): the
+rigid rotation of the placed tooth about the gear centre that closes it, times ``r_p1``;
+negative where the flank interferes unloaded (a preload). Teeth whose normal clearance on both
+flanks exceeds ``reach`` cannot be reached by the elastic twist and get an infinite gap, as do
+flanks that no CS flank faces.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gearcad.checks.clearance import ClearanceEngine, sweep, tooth_period, tooth_phi
+from gearcad.core.kinematics import make_kinematics
+
+
+@dataclass(frozen=True)
+class GapMap:
+    theta: np.ndarray            # WG turns relative to the CS, rad (angles,)
+    teeth: np.ndarray            # tooth indices (teeth,)
+    phi: np.ndarray              # undeformed positions reduced to the lobe (teeth, angles)
+    clearance_right: np.ndarray  # normal clearance, mm (teeth, angles)
+    clearance_left: np.ndarray
+    gap_right: np.ndarray        # circumferential gap at r_p1, mm; inf: out of reach
+    gap_left: np.ndarray
+
+
+def gap_map(analysis, angles: int = 24, reach: float = 0.03) -> GapMap:
+    """Gaps of all teeth at ``angles`` WG turns over one lobe period, both flanks."""
+    d = analysis.design
+    engine = ClearanceEngine(analysis.profile, analysis.cs, make_kinematics(d, "exact"))
+    sw = sweep(engine, angles)
+    teeth = sw.teeth
+    cls, inv = np.unique(teeth % tooth_period(d), return_inverse=True)
+    phi_c = engine.reduce(tooth_phi(d, cls, sw.theta))
+    c_r, c_l = engine.clearance(phi_c)
+    near = np.minimum(c_r, c_l) < reach
+    g_r = np.full(phi_c.shape, np.inf)
+    g_l = np.full(phi_c.shape, np.inf)
+    if near.any():
+        b = engine.backlash(phi_c[near])
+        g_r[near] = np.where(np.isfinite(b["backlash_right"]), b["backlash_right"], np.inf)
+        g_l[near] = np.where(np.isfinite(b["backlash_left"]), b["backlash_left"], np.inf)
+    inv = inv.ravel()
+    return GapMap(theta=sw.theta, teeth=teeth, phi=sw.phi, clearance_right=sw.right,
+                  clearance_left=sw.left, gap_right=g_r[inv], gap_left=g_l[inv])
