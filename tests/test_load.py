@@ -1,0 +1,155 @@
+"""The loaded behaviour: load sharing, torsional stiffness, efficiency, FS stress."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import gearcad
+from gearcad.core.deformation import make_model
+from gearcad.core.errors import DesignError
+from gearcad.engineering import load as L
+
+
+@pytest.fixture(scope="module")
+def ref_load(exact_analysis):
+    return gearcad.load(exact_analysis, torques=[5.0, 34.0], speeds=[1000.0], angles=6)
+
+
+def test_ring_stress_matches_the_closed_form_for_the_two_lobe_cosine(reference_design):
+    d = reference_design
+    E, nu, t = 206000.0, 0.3, 0.83
+    got = L.rim_bending(make_model(d), t, E / (1 - nu**2))
+    closed = 1.5 * E * t * d.w0 / (d.r_m**2 * (1 - nu**2))
+    assert got["amplitude"] == pytest.approx(closed, rel=0.01)
+    # the exact curve's mean stress is second order in w0 / r_m
+    assert abs(got["mean"]) < 0.05 * closed
+
+
+def test_ring_stress_three_lobes_and_ellipse(reference_design):
+    d3 = reference_design.replace(lobes=3, z_circular_spline=163)
+    got = L.rim_bending(make_model(d3), 0.8, 226000.0)
+    assert got["amplitude"] == pytest.approx(L.closed_form_rim_stress(
+        226000.0 * 0.91, 0.3, 0.8, d3.w0, d3.r_m, 3), rel=0.02)
+    de = reference_design.replace(model="ellipse")
+    ge = L.rim_bending(make_model(de), 0.8, 226000.0)
+    assert ge["amplitude"] == pytest.approx(L.closed_form_rim_stress(
+        226000.0 * 0.91, 0.3, 0.8, de.w0, de.r_m, 2), rel=0.03)
+
+
+def test_load_sharing_two_teeth_by_hand():
+    r, k1, k2, g = 25.0, 2.0e4, 3.0e4, 2e-3         # mm, N/mm, N/mm, mm
+    inf = np.array([np.inf, np.inf])
+    k = np.array([k1, k2])
+    gaps = np.array([0.0, g])
+    # below the second tooth's gap only the first carries: u = T / (r k1)
+    T = 0.5 * r * k1 * g
+    u, fr, _ = L.solve_mesh(T, gaps, k, inf, k, r)
+    assert u == pytest.approx(T / (r * k1), rel=1e-10)
+    assert fr[1] == 0.0
+    # beyond it both: T / r = k1 u + k2 (u - g)
+    T = 3.0 * r * k1 * g
+    u, fr, _ = L.solve_mesh(T, gaps, k, inf, k, r)
+    assert u == pytest.approx((T / r + k2 * g) / (k1 + k2), rel=1e-10)
+    assert fr == pytest.approx([k1 * u, k2 * (u - g)], rel=1e-10)
+    assert r * fr.sum() == pytest.approx(T, rel=1e-10)
+
+
+def test_twist_slope_at_high_torque_is_the_series_compliance(ref_load):
+    m = ref_load.model
+    T = m.inputs.rated
+    dT = 1e-4 * T
+    a, b = m.twist(T), m.twist(T + dT)
+    st = m.state(T)
+    slope = ((b["mesh"] + b["wall"] + b["diaphragm"] + b["cs"])
+             - (a["mesh"] + a["wall"] + a["diaphragm"] + a["cs"])) / dT
+    loaded = m.k_r * ((m.g_r - (st.u + m.u0)[None, :]) < 0)     # flanks whose gaps closed
+    s = m.series
+    fs = m.dims.flexspline
+    G = 206000.0 / 2.6
+    rw = fs.r_bore + fs.wall_thickness / 2
+    Lw = fs.length - fs.face_width / 2 - fs.diaphragm_thickness / 2
+    assert s.K_wall == pytest.approx(G * 2 * math.pi * rw**3 * fs.wall_thickness / Lw)
+    hand = 1 / (m.r_p1**2 * loaded.sum(axis=0)) + 1 / s.K_wall + 1 / s.K_diaphragm + 1 / s.K_cs
+    assert slope == pytest.approx(hand, rel=1e-6)
+
+
+def test_efficiency_is_one_without_friction_and_bearing_torque(exact_analysis):
+    d = exact_analysis.design.replace(load={"friction_model": "constant", "friction": 0.0,
+                                            "bearing_f0": 0.0, "bearing_f1": 0.0})
+    a = gearcad.analyze(d, samples=401)
+    r = gearcad.load(a, torques=[10.0, 34.0], speeds=[500.0, 3000.0], angles=4)
+    assert [e["efficiency"] for e in r.efficiency] == pytest.approx([1.0] * 4, abs=1e-12)
+
+
+def test_energy_balance_at_every_point(ref_load):
+    for e in ref_load.efficiency:
+        losses = e["mesh_loss_W"] + e["bearing_loss_W"] + e["no_load_loss_W"]
+        assert e["input_power_W"] == pytest.approx(e["output_power_W"] + losses, rel=1e-12)
+        assert 0 < e["efficiency"] < 1
+        assert e["efficiency"] == pytest.approx(e["output_power_W"] / e["input_power_W"])
+
+
+def test_stiffness_grows_with_wall_thickness_and_face_width(exact_analysis):
+    d = exact_analysis.design
+
+    def K3(**changes):
+        a = gearcad.analyze(d.replace(**changes), samples=401)
+        return gearcad.load(a, torques=[34.0], speeds=[1000.0], angles=4).K[2]
+
+    base = K3(flexspline={"wall_thickness": 0.4})
+    assert K3(flexspline={"wall_thickness": 0.48}) > base
+    assert K3(flexspline={"wall_thickness": 0.4, "face_width": 6.0}) > base
+
+
+@pytest.mark.parametrize("bad, words", [(-1.0, ">= 0"), (math.nan, "finite"),
+                                        (500.0, "momentary")])
+def test_bad_loads_are_one_line_errors(ref_load, bad, words):
+    with pytest.raises(DesignError) as exc:
+        L.check_torques([5.0, bad], ref_load.inputs)
+    assert words in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_bad_load_keys_are_one_line_errors(reference_design):
+    for changes, key in (({"load": {"friction": -0.1}}, "load.friction"),
+                         ({"material": {"endurance_limit_MPa": 0.0}},
+                          "material.endurance_limit_MPa")):
+        with pytest.raises(DesignError, match=key.replace(".", r"\.")):
+            reference_design.replace(**changes)
+
+
+def test_cli_load_rejects_a_bad_torque_in_one_line(reference_path, capsys):
+    from gearcad.cli import main
+
+    assert main(["load", str(reference_path), "--samples", "201", "--torque", "5,-2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--torque" in err[0]
+
+
+def test_reference_loaded_section(ref_load):
+    sec = L.loaded_section(ref_load)
+    k = sec["torsional_stiffness_Nm_per_rad"]
+    assert 0 < k["K1"] <= k["K2"] * 1.001 and k["T1_Nm"] < k["T2_Nm"]
+    assert sec["lost_motion_arcmin"] > 0
+    assert sec["fs_stress_MPa"]["safety_factor"] >= 2.5          # the default design
+    ls = sec["load_sharing"]
+    assert 10 < ls["teeth_loaded_max"] < ref_load.model.design.z1 / 2
+    assert all(row["p0_MPa"] > 0 and row["h_min_um"] > 0 for row in ls["per_angle"])
+    # the loaded teeth together carry the torque
+    st = ref_load.states[34.0]
+    assert st.torque == pytest.approx(34e3)
+
+
+@pytest.mark.parametrize("changes", [{"lobes": 3, "z_circular_spline": 163},
+                                     {"model": "ellipse"}])
+def test_three_lobes_and_ellipse(reference_design, changes):
+    d = reference_design.replace(name="variant", **changes)
+    a = gearcad.analyze(d, samples=401)
+    r = gearcad.load(a, torques=[10.0], speeds=[1000.0], angles=4)
+    assert all(np.isfinite(r.K)) and min(r.K) > 0
+    s = r.stress
+    assert s["safety_factor"] > 0
+    assert (s["safety_factor"] < s["target"]) == any("below the target" in w
+                                                     for w in r.warnings)
