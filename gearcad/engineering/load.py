@@ -701,7 +701,7 @@ def loaded(analysis, gaps, dims, torques_Nm=None, speeds_rpm=None,
                         f"target {inp.target:g}")
     if stress["yield_margin"] < 1:
         warnings.append(f"FS yields at the rated torque: peak stress over the yield strength "
-                        f"{1 / stress['yield_margin']:.2f}")
+                        f"{1 / stress['yield_margin']:.3f}")
     return LoadedResult(name=analysis.design.name, inputs=inp, model=model, curve=curve, K=K,
                         lost_motion=lost, twist_rated=float(np.interp(inp.rated, curve["torque"],
                                                                       curve["twist"])),
