@@ -21,7 +21,7 @@ from __future__ import annotations
 _LAZY = {
     "Analysis": "gearcad.api", "CheckResult": "gearcad.api", "PartModel": "gearcad.api",
     "Parts": "gearcad.api", "analyze": "gearcad.api", "build": "gearcad.api",
-    "check": "gearcad.api", "run": "gearcad.api",
+    "check": "gearcad.api", "load": "gearcad.api", "run": "gearcad.api",
     "Design": "gearcad.core.design", "ToothParams": "gearcad.core.design",
     "load_design": "gearcad.files.templates",
     "BuildError": "gearcad.core.errors", "DesignError": "gearcad.core.errors",
@@ -30,7 +30,7 @@ _LAZY = {
 
 __all__ = ["Analysis", "BuildError", "CheckResult", "Design", "DesignError", "GearcadError",
            "PartModel", "Parts", "SolveError", "ToothParams", "analyze", "build", "check",
-           "load_design", "run", "__version__"]
+           "load", "load_design", "run", "__version__"]
 
 
 def __getattr__(name):
