@@ -1,33 +1,68 @@
 """Time the mesh check of the built parts (gearcad.checks.parts_check) at its defaults on the
-reference design and on the three-lobe design (lobes = 3, z2 = 163), and print the minimum
-clearance per section beside the 2D engine's (with the coning stage).
+reference design and on the three-lobe design (lobes = 3, z2 = 163), print the minimum
+clearance per section beside the 2D engine's (with the coning stage), and the agreement of
+the nominal section (coning off) with the 2D engine on the 16 brute-force designs
+(``corner_designs() + random_designs(4, seed=21)`` of tests/designs.py): the two minima, the
+largest difference of a flank's clearance at the positions where that flank is within
+``NEAR`` of contact, and the band.
 
-    PYTHONPATH=. python benchmarks/bench_parts_check.py
+    PYTHONPATH=. python benchmarks/bench_parts_check.py [--agreement-only | --timing-only]
 """
 
 from __future__ import annotations
 
 import dataclasses
+import sys
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+#: mm: a flank is near contact where the 2D engine's clearance is below this
+NEAR = 0.02
 
 
-def main() -> None:
+def agreement(a, fs, cs, angles: int = 7) -> dict:
+    """Mesh check (one nominal section, coning off) against the 2D engine."""
+    import numpy as np
+
+    from gearcad.checks.clearance import ClearanceEngine
+    from gearcad.checks.parts_check import check_parts
+    from gearcad.core.kinematics import make_kinematics
+
+    r = check_parts(a, fs, cs, levels=1, angles=angles, coning=False)
+    eng = ClearanceEngine(a.profile, a.cs, make_kinematics(a.design, "exact"))
+    cr, cl = eng.clearance(r.phi)
+    dev = 0.0
+    for mesh, two_d in ((r.right[0], cr), (r.left[0], cl)):
+        near = two_d < NEAR
+        if near.any():
+            dev = max(dev, float(np.abs(mesh - two_d)[near].max()))
+    return {"two_d": float(min(cr.min(), cl.min())), "mesh": r.min_clearance[0], "dev": dev,
+            "band": r.band, "time_s": r.time_s}
+
+
+def build(a, rim_only: bool = False):
+    from gearcad.solids import parts as P
+    from gearcad.solids.dims import part_dims
+
+    dims = part_dims(a.design, a)
+    fs = (P.FlexsplineRim(a, dims.flexspline, check=False) if rim_only
+          else P.Flexspline(a, dims.flexspline))
+    return fs, P.CircularSpline(a, dims.circular_spline)
+
+
+def timing() -> None:
     from gearcad.checks.coning import coning_check
     from gearcad.checks.parts_check import check_parts
     from gearcad.core.analysis import analyze
     from gearcad.files.templates import load_design
-    from gearcad.solids import parts as P
-    from gearcad.solids.dims import part_dims
 
     ref = load_design(ROOT / "templates" / "hd20-i80-reference.toml")
     for d in (ref, dataclasses.replace(ref, name="three-lobe", lobes=3, z2=163)):
         a = analyze(d)
-        dims = part_dims(d, a)
-        fs = P.Flexspline(a, dims.flexspline)
-        cs = P.CircularSpline(a, dims.circular_spline)
+        fs, cs = build(a)
         t = time.perf_counter()
         r = check_parts(a, fs, cs)
         wall = time.perf_counter() - t
@@ -41,5 +76,25 @@ def main() -> None:
         print("  " + r.sentence())
 
 
+def agreement_table() -> None:
+    from designs import corner_designs, random_designs
+
+    from gearcad.core.analysis import analyze
+
+    print(f"nominal section, coning off, 7 WG angles; near contact: flank clearance < "
+          f"{NEAR * 1e3:.0f} um")
+    print(f"{'design':>12} {'2D min um':>10} {'mesh min um':>12} {'max dev um':>11} "
+          f"{'band um':>8} {'ok':>3}")
+    for d in corner_designs() + random_designs(4, seed=21):
+        a = analyze(d, "exact", "envelope", 301)
+        g = agreement(a, *build(a, rim_only=True))
+        ok = g["dev"] <= g["band"] and abs(g["mesh"] - g["two_d"]) <= g["band"]
+        print(f"{d.name:>12} {g['two_d'] * 1e3:+10.4f} {g['mesh'] * 1e3:+12.4f} "
+              f"{g['dev'] * 1e3:11.4f} {g['band'] * 1e3:8.4f} {'yes' if ok else 'NO':>3}")
+
+
 if __name__ == "__main__":
-    main()
+    if "--agreement-only" not in sys.argv:
+        timing()
+    if "--timing-only" not in sys.argv:
+        agreement_table()

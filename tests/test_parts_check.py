@@ -49,18 +49,24 @@ def _engine(a):
     return ClearanceEngine(a.profile, a.cs, make_kinematics(a.design, "exact"))
 
 
+#: mm: a flank is near contact where the 2D engine's clearance is below this
+NEAR = 0.02
+
+
 def _agree(a, r):
     eng = _engine(a)
     cr, cl = eng.clearance(r.phi)
     c2 = min(cr.min(), cl.min())
     assert r.band <= 1e-4
     assert abs(r.min_clearance[0] - c2) <= r.band, (r.min_clearance[0], c2, r.band)
-    # pose by pose where the teeth meet: the solid's root (a circle through D, riding with
-    # the rim) is not the engine's (the concave arc continued to the rim circle), so single
-    # poses may differ by more than the band near D; bounded here, not explained
-    near = np.minimum(cr, cl) < 2e-3
-    dev = max(np.abs(r.right[0] - cr)[near].max(), np.abs(r.left[0] - cl)[near].max())
-    assert dev <= 2e-4, dev
+    # flank by flank at every position where that flank is near contact: within the largest
+    # band the default deflection allows (the engine's own rim model, a circle per pose, and
+    # the rigid/rim split at the joint E add a few hundredths of a micron to the mesh band)
+    for mesh, two_d in ((r.right[0], cr), (r.left[0], cl)):
+        near = two_d < NEAR
+        assert near.any()
+        dev = np.abs(mesh - two_d)[near].max()
+        assert dev <= 1e-4, dev
 
 
 def test_nominal_section_equals_the_2d_engine(exact_analysis, nominal):
@@ -68,12 +74,34 @@ def test_nominal_section_equals_the_2d_engine(exact_analysis, nominal):
     assert nominal.sources == {"flexspline": "built", "circular_spline": "built"}
 
 
-SUBSET = [corner_designs()[i] for i in (2, 7)]        # seeded: two small-tooth-count corners
+def test_the_fast_path_equals_the_reference_path(exact_analysis, ref_parts):
+    from gearcad.checks import parts_check as PC
+    from gearcad.solids.dims import part_dims
+
+    a = exact_analysis
+    dims = part_dims(a.design, a)
+    sec = PC.part_sections(a.design, ref_parts[0].wrapped, ref_parts[1].wrapped,
+                           (dims.flexspline.r_root, dims.flexspline.r_tip),
+                           (a.cs.tip_radius, a.cs.root_radius), levels=(0.0,))
+    f = (1.09,)
+    fast = PC.check_sections(a.design, a.profile, sec, f, 5, method="fast")
+    ref = PC.check_sections(a.design, a.profile, sec, f, 5, method="reference")
+    assert np.abs(fast[0] - ref[0]).max() <= 1e-12
+    assert np.abs(fast[1] - ref[1]).max() <= 1e-12
+    assert fast[0].min() < 0                 # the interfering front section is in the sample
 
 
-@pytest.mark.xfail(reason="single poses near contact differ from the 2D engine by 0.3 um "
-                          "(corner-02) and 26 um (corner-07) while the minima agree; "
-                          "not yet explained", strict=False)
+def _subset():
+    from designs import random_designs
+
+    every = corner_designs() + random_designs(4, seed=21)
+    pick = np.random.default_rng(21).choice(len(every), 3, replace=False)
+    return [every[i] for i in sorted(pick)]
+
+
+SUBSET = _subset()          # seeded; all 16 in benchmarks/bench_parts_check.py
+
+
 @pytest.mark.parametrize("design", SUBSET, ids=[d.name for d in SUBSET])
 def test_nominal_section_equals_the_2d_engine_across_the_domain(design):
     from gearcad.core.analysis import analyze
@@ -138,7 +166,7 @@ def test_a_valid_but_wrong_step_is_refused_in_one_line(tmp_path, exact_analysis,
     assert "axis" in str(e.value)
     from gearcad.core.analysis import analyze
 
-    other = analyze(SUBSET[0], "exact", "envelope", 301)
+    other = analyze(corner_designs()[2], "exact", "envelope", 301)
     _, cs_other = _build(other)
     path = _write_step(cs_other.wrapped, tmp_path / "cs_other.step")
     with pytest.raises(DesignError) as e:

@@ -53,6 +53,8 @@ LEVELS = 3
 ANGLES = 37
 #: coarse blocks of the distance filter (segments)
 BLOCK = 8
+#: vertices per block of the fast path's prefilter
+BLOCK_FAST = 12
 #: mm: the band the default deflection must keep
 MAX_BAND = 1e-4
 
@@ -202,8 +204,10 @@ def part_sections(design, fs_shape, cs_shape, r_fs: tuple[float, float],
     fs_lines, cs_lines = [], []
     for z in zs:
         zc = min(max(z, lo + PS.END_INSET), hi - PS.END_INSET)
-        f = PS.split_at_axis(PS.clip_window(PS.section(fm, zc, "flexspline"), half_fs))
-        f = _drop_collinear(f)[::-1] - [0.0, design.r_m]       # M -> M', S1 of tooth 0
+        # the tooth axis is a vertex (the sides meet there): split after dropping the
+        # collinear cut points, which would take the split point too (it lies on a chord)
+        f = _drop_collinear(PS.clip_window(PS.section(fm, zc, "flexspline"), half_fs))
+        f = PS.split_at_axis(f)[::-1] - [0.0, design.r_m]      # M -> M', S1 of tooth 0
         c = _drop_collinear(PS.clip_window(PS.section(cm, zc, "circular spline"),
                                            1.6 * 2 * math.pi / z2))
         fs_lines.append(f)
@@ -228,8 +232,11 @@ class FSField:
         self.line = line_s1
         x, y = line_s1[:, 0], line_s1[:, 1] + design.r_m
         g = np.arctan2(x, y)
-        g_d = math.atan2(profile.D[0], profile.D[1] + design.r_m)
-        self.rim = np.abs(g) > g_d + 1e-12
+        from gearcad.solids.outline import fs_root_joint
+
+        e = fs_root_joint(profile, design.r_m)
+        g_e = math.atan2(e[0], e[1])
+        self.rim = np.abs(g) > g_e + 1e-9
         self.g = g[self.rim]
         self.h = np.hypot(x, y)[self.rim] - design.r_m
         self.axis = int(np.flatnonzero(x == 0.0)[0]) if np.any(x == 0.0) else \
@@ -238,8 +245,18 @@ class FSField:
     def poses(self, phi):
         return self.kin.pose(self.kin.phi1_of_phi(np.asarray(phi, float)))
 
-    def place(self, phi: np.ndarray) -> np.ndarray:
-        """Deformed vertices in S2 of the tooth's CS space, (B, n, 2)."""
+    def index(self, use, signs):
+        """The k-d tree index of the tooth's rigid segments ``use`` in S1 (cached)."""
+        from gearcad.checks.polyline_distance import PolylineIndex
+
+        key = bytes(np.packbits(use)) + bytes(np.asarray(signs, np.int8))
+        if getattr(self, "_index_key", None) != key:
+            self._index = PolylineIndex(self.line, use=use, signs=signs)
+            self._index_key = key
+        return self._index
+
+    def place(self, phi: np.ndarray, with_pose: bool = False):
+        """Deformed vertices in S2 of the tooth's CS space, (B, n, 2) (and the poses)."""
         phi = np.asarray(phi, float)
         pose = self.poses(phi)
         out = np.moveaxis(pose.place(self.line), 0, 1)             # (B, n, 2)
@@ -253,7 +270,7 @@ class FSField:
             c, s = np.cos(dl), np.sin(dl)
             rim = np.stack([px * c + py * s, -px * s + py * c], -1).reshape(B, k, 2)
             out[:, self.rim] = rim
-        return out
+        return (out, pose) if with_pose else out
 
     def curvature_factor(self) -> float:
         """Bound of how much the rim's curvature grows under the deformation (the sagitta of
@@ -332,10 +349,151 @@ def _side_clearance(placed: np.ndarray, axis: int, cs_line: np.ndarray):
     return out[0], out[1]
 
 
+def _block_table(idx: np.ndarray, K: int) -> np.ndarray:
+    """The vertex indices ``idx`` cut into blocks of ``K``, (nb, K), padded with -1."""
+    nb = -(-len(idx) // K)
+    t = np.full(nb * K, -1, np.int64)
+    t[:len(idx)] = idx
+    return t.reshape(nb, K)
+
+
+def _disks(pts: np.ndarray, table: np.ndarray):
+    """Centre (..., nb, 2) and radius (..., nb) of a disk holding each block's points
+    (..., n, 2): the middle of its bounding box and the largest distance from it."""
+    v = pts[..., np.maximum(table, 0), :]                      # (..., nb, K, 2)
+    ok = (table >= 0)[..., None]
+    lo = np.where(ok, v, np.inf).min(axis=-2)
+    hi = np.where(ok, v, -np.inf).max(axis=-2)
+    c = 0.5 * (lo + hi)
+    r = np.where(ok[..., 0], np.hypot(*np.moveaxis(v - c[..., None, :], -1, 0)), 0.0)
+    return c, r.max(axis=-1)
+
+
+def _measure(best, rows, blocks_, table, points_of, signed, extra_rows=None, keep=None):
+    """Measure every vertex of the (row, block) pairs exactly and fold the least signed
+    distance into ``best`` per row (``keep``: a filter on (row, vertex, signed, segment))."""
+    if rows.size == 0:
+        return
+    vt = table[blocks_]                                           # (P, K)
+    ok = vt >= 0
+    r = np.broadcast_to(rows[:, None], vt.shape)[ok]
+    vx = vt[ok]
+    sd, seg = signed(points_of(r, vx), r)
+    if keep is not None:
+        m = keep(r, vx, sd, seg)
+        r, sd = r[m], sd[m]
+    np.minimum.at(best, r, sd)
+
+
+def _side_clearance_fast(fld: "FSField", phi: np.ndarray, cs_line: np.ndarray,
+                         cs_index=None, K: int = BLOCK_FAST):
+    """The clearances of :func:`_side_clearance` (the same values: every vertex that can hold
+    a side's least signed distance is measured exactly), through the indexed search of
+    :class:`~gearcad.checks.polyline_distance.PolylineIndex` and a rigorous prefilter by
+    blocks of ``K`` vertices: a block inside a disk of radius ``r`` about ``c`` holds no
+    signed distance below ``sd(c) - r`` (the signed distance changes by at most the distance
+    moved), so only the blocks whose bound lies below the side's best so far (the exact
+    values of its most promising block) are measured.
+
+    FS vertices are measured in S2 against the CS (one index); CS vertices in the tooth frame
+    S1 of each pose against the FS tooth, whose rigid part is one index and whose rim segments
+    (the only ones that move in S1) are measured per pose."""
+    from gearcad.checks.polyline_distance import PolylineIndex, corner_signs
+    from gearcad.core.geometry2d import s2_to_s1
+
+    placed, pose = fld.place(phi, with_pose=True)                 # (B, n, 2) S2
+    B, n = placed.shape[:2]
+    axis = fld.axis
+    cs_index = cs_index or PolylineIndex(cs_line)
+    psi, ox, oy = pose.psi[:, None], pose.o2[0][:, None], pose.o2[1][:, None]
+
+    # ---- FS vertices against the CS (S2), per side
+    def fs_signed(pts, rows):
+        return cs_index.signed(pts)
+
+    bests = []
+    for idx in (np.arange(0, axis + 1), np.arange(axis, n)):
+        table = _block_table(idx, K)
+        c, r = _disks(placed, table)                              # (B, nb, 2), (B, nb)
+        sc, _ = cs_index.signed(c.reshape(-1, 2))
+        lb = sc.reshape(B, -1) - r
+        best = np.full(B, np.inf)
+        first = np.argmin(lb, axis=1)
+        pts_of = lambda rr, vx: placed[rr, vx]                   # noqa: E731
+        _measure(best, np.arange(B), first, table, pts_of, fs_signed)
+        more = lb < best[:, None]
+        more[np.arange(B), first] = False
+        bi, ji = np.nonzero(more)
+        _measure(best, bi, ji, table, pts_of, fs_signed)
+        bests.append(best)
+
+    # ---- CS vertices of the tooth's sector against the FS tooth (S1 of each pose)
+    line1 = np.broadcast_to(fld.line, (B, n, 2)).copy()
+    if fld.rim.any():
+        x1, y1 = s2_to_s1(placed[:, fld.rim, 0], placed[:, fld.rim, 1], psi, ox, oy)
+        line1[:, fld.rim] = np.stack([x1, y1], -1)
+    sg_b = corner_signs(line1)                                    # (B, n)
+    sg0 = corner_signs(fld.line)
+    moving = fld.rim | (sg_b != sg0[None]).any(axis=0)
+    use = ~(moving[:-1] | moving[1:])
+    fs_index = fld.index(use, sg0)
+    er = np.flatnonzero(~use)
+    ea = line1[:, er]
+    ed = line1[:, er + 1] - ea
+    ess, ese = sg_b[:, er], sg_b[:, er + 1]
+    eseg = np.broadcast_to(er, (B, er.size))
+
+    def cs_signed(pts, rows):
+        if er.size == 0:
+            return fs_index.signed(pts)
+        return fs_index.signed(pts, extra=(ea[rows], ed[rows], ess[rows], ese[rows],
+                                           eseg[rows]))
+
+    def to_s1(rows, pts2):
+        x1, y1 = s2_to_s1(pts2[..., 0], pts2[..., 1], pose.psi[rows], pose.o2[0][rows],
+                          pose.o2[1][rows])
+        return np.stack([x1, y1], -1)
+
+    g_cs = PS.polar(cs_line)
+    g_r = PS.polar(placed[:, 0])
+    g_l = PS.polar(placed[:, -1])
+    ctab = _block_table(np.arange(len(cs_line)), K)
+    cc, cr = _disks(cs_line, ctab)                                # (nb, 2), (nb,)
+    gv = g_cs[np.maximum(ctab, 0)]
+    okv = ctab >= 0
+    gmin = np.where(okv, gv, np.inf).min(axis=1)
+    gmax = np.where(okv, gv, -np.inf).max(axis=1)
+    sector = (gmax[None] >= g_l[:, None]) & (gmin[None] <= g_r[:, None])   # (B, nbc)
+    bi, ji = np.nonzero(sector)
+    lb = np.full(sector.shape, np.inf)
+    if bi.size:
+        sc, _ = cs_signed(to_s1(bi, cc[ji]), bi)
+        lb[bi, ji] = sc - cr[ji]
+    ub = np.maximum(bests[0], bests[1])
+    bi, ji = np.nonzero(lb < ub[:, None])
+    right, left = bests
+    if bi.size:
+        vt = ctab[ji]
+        ok = vt >= 0
+        rr = np.broadcast_to(bi[:, None], vt.shape)[ok]
+        vx = vt[ok]
+        g = g_cs[vx]
+        inside = (g >= g_l[rr]) & (g <= g_r[rr])
+        rr, vx = rr[inside], vx[inside]
+        if rr.size:
+            sd, seg = cs_signed(to_s1(rr, cs_line[vx]), rr)
+            mine = seg < axis
+            np.minimum.at(right, rr[mine], sd[mine])
+            np.minimum.at(left, rr[~mine], sd[~mine])
+    return right, left
+
+
 def check_sections(design, profile, sec: PartSections, factors, angles: int = ANGLES,
-                   teeth=None) -> tuple:
+                   teeth=None, method: str = "fast") -> tuple:
     """Clearances of every section: (right, left) arrays (sections, teeth, angles), the
-    teeth, WG angles and reduced positions."""
+    teeth, WG angles and reduced positions. ``method``: "fast" (the indexed search,
+    :func:`_side_clearance_fast`) or "reference" (the block filter over every vertex,
+    :func:`_side_clearance`); both give the same values."""
     d = design
     teeth = np.arange(d.z1) if teeth is None else np.asarray(teeth)
     theta = wg_angles(d, angles)
@@ -350,8 +508,10 @@ def check_sections(design, profile, sec: PartSections, factors, angles: int = AN
     flat = cls_phi.ravel()
     for s, z in enumerate(sec.z):
         fld = FSField(d, profile, float(factors[s]), sec.fs[s])
-        placed = fld.place(flat)
-        r, l_ = _side_clearance(placed, fld.axis, sec.cs[s])
+        if method == "reference":
+            r, l_ = _side_clearance(fld.place(flat), fld.axis, sec.cs[s])
+        else:
+            r, l_ = _side_clearance_fast(fld, flat, sec.cs[s])
         R[s] = r.reshape(cls_phi.shape)[inv]
         L[s] = l_.reshape(cls_phi.shape)[inv]
     return R, L, teeth, theta, phi

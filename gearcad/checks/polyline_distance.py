@@ -227,3 +227,111 @@ def clear_distance(f: np.ndarray, c: np.ndarray, K: int = 8) -> tuple:
         val = np.sqrt(np.minimum(d1.min(axis=(1, 2)), d2.min(axis=(1, 2))))
         np.minimum.at(dist, bi, val)
     return dist, ~maybe_cross
+
+
+# ---------------------------------------------------------------------------------------------
+# the indexed search (scipy cKDTree on points spread along the segments)
+
+
+def _signed_from(p, a, d, ss, se, seg):
+    """Signed distance of points ``p`` (N, 2) to their candidate segments ``a + u d``
+    (N, c, 2), with the corner signs of each candidate's start and end vertex ``ss``, ``se``
+    (N, c) and its index ``seg`` (N, c); of equal distances the lowest index wins, as in
+    :func:`signed_distance`. Returns (signed (N,), squared distance (N,), segment (N,))."""
+    l2 = d[..., 0] ** 2 + d[..., 1] ** 2
+    inv = np.where(l2 > 0, 1.0 / np.where(l2 > 0, l2, 1.0), 0.0)
+    d2, u = _point_segment(p[:, None, :], a, d, inv)
+    best = d2.min(axis=1)
+    j = np.argmin(np.where(d2 == best[:, None], seg, np.iinfo(np.int64).max), axis=1)
+    r = np.arange(len(j))
+    uu = u[r, j]
+    aj, dj = a[r, j], d[r, j]
+    w = p - aj
+    side = np.where(dj[:, 0] * w[:, 1] - dj[:, 1] * w[:, 0] > 0, -1.0, 1.0)
+    vs = np.where(uu <= 0.0, ss[r, j], np.where(uu >= 1.0, se[r, j], 0.0))
+    return np.where(vs != 0, vs, side) * np.sqrt(best), best, seg[r, j]
+
+
+#: threads of the k-d tree queries
+WORKERS = 2
+
+
+class PolylineIndex:
+    """Exact signed distances to one polyline ``v`` (S+1, 2) through a k-d tree (module
+    docstring of the fast path in docs/theory.md section 6).
+
+    Every segment (or only those of ``use``) is spread into points at most ``h`` apart, its
+    end points included, each labelled with its segment. For a query point the segments of
+    its ``k`` nearest spread points are measured exactly; a segment none of whose points is
+    among them has all its points at least ``d_k`` away, so each of its pieces (at most ``h``
+    long) lies at least ``sqrt(d_k^2 - h^2/4)`` away: where that exceeds the best distance
+    found the answer is exact, and the few other points are measured against every segment.
+    ``signs``: the corner signs of the vertices (default those of ``v``)."""
+
+    def __init__(self, v: np.ndarray, h: float | None = None, use=None, signs=None):
+        from scipy.spatial import cKDTree
+
+        self.v = np.asarray(v, float)
+        a, d = self.v[:-1], np.diff(self.v, axis=0)
+        L = np.hypot(d[:, 0], d[:, 1])
+        use = np.ones(len(a), bool) if use is None else np.asarray(use, bool)
+        self.h = float(h if h is not None else max(np.median(L[use]), 1e-9))
+        m = np.maximum(1, np.ceil(L / self.h).astype(int))
+        m[~use] = 0
+        idx = np.repeat(np.arange(len(a)), m + np.where(use, 1, 0))
+        t = np.concatenate([np.linspace(0.0, 1.0, k + 1) for k in m[use]]) if use.any() \
+            else np.zeros(0)
+        self.pts = a[idx] + t[:, None] * d[idx]
+        self.label = idx
+        self.h_eff = float(np.max(L[use] / m[use])) if use.any() else 0.0
+        self.tree = cKDTree(self.pts)
+        self.a, self.d = a, d
+        self.signs = corner_signs(self.v) if signs is None else np.asarray(signs, float)
+        self.use = use
+
+    def candidates(self, p: np.ndarray, k: int = 8):
+        """Segment candidates (N, k) sorted, and the k-th neighbour's squared distance (N,)."""
+        k = min(k, len(self.pts))
+        dk, ik = self.tree.query(p, k=k, workers=WORKERS)
+        if k == 1:
+            dk, ik = dk[:, None], ik[:, None]
+        return self.label[ik], dk[:, -1] ** 2
+
+    def signed(self, p: np.ndarray, k: int = 6, extra=None):
+        """Signed distance (N,) and nearest segment (N,) of points ``p`` (N, 2). ``extra``:
+        optional per-point further segments ``(a, d, ss, se, seg)`` each (N, e, ...) (the
+        pieces of a polyline that move with the point's pose; their segments are left out of
+        ``use``)."""
+        p = np.asarray(p, float)
+        seg, dk2 = self.candidates(p, k)
+        a, d = self.a[seg], self.d[seg]
+        ss, se = self.signs[seg], self.signs[seg + 1]
+        if extra is not None:
+            ea, ed, ess, ese, eseg = extra
+            a = np.concatenate([a, ea], 1)
+            d = np.concatenate([d, ed], 1)
+            ss = np.concatenate([ss, ess], 1)
+            se = np.concatenate([se, ese], 1)
+            seg = np.concatenate([seg, eseg], 1)
+        sd, best, sg = _signed_from(p, a, d, ss, se, seg)
+        if len(self.pts) > k:
+            bad = np.flatnonzero(dk2 - 0.25 * self.h_eff ** 2 <= best)
+        else:
+            bad = np.zeros(0, int)
+        if bad.size:
+            # every segment of the index (and the extra ones) for the unresolved points
+            allseg = np.flatnonzero(self.use)
+            n = bad.size
+            A = np.broadcast_to(self.a[allseg], (n,) + self.a[allseg].shape)
+            D = np.broadcast_to(self.d[allseg], A.shape)
+            SS = np.broadcast_to(self.signs[allseg], (n, allseg.size))
+            SE = np.broadcast_to(self.signs[allseg + 1], (n, allseg.size))
+            SG = np.broadcast_to(allseg, (n, allseg.size))
+            if extra is not None:
+                A = np.concatenate([A, ea[bad]], 1)
+                D = np.concatenate([D, ed[bad]], 1)
+                SS = np.concatenate([SS, ess[bad]], 1)
+                SE = np.concatenate([SE, ese[bad]], 1)
+                SG = np.concatenate([SG, eseg[bad]], 1)
+            sd[bad], _, sg[bad] = _signed_from(p[bad], A, D, SS, SE, SG)
+        return sd, sg
