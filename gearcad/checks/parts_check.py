@@ -22,7 +22,9 @@ section:
   they do not cross, minus the depth of the deepest vertex of one inside the other where they
   do. Positions are those of the check's teeth at its WG angles (tooth ``i`` at WG turn
   ``theta`` stands at ``phi = 2 pi i / z1 + (z2/z1) theta``, reduced to the lobe); each
-  distinct position is computed once.
+  distinct position is computed once. The values come from an indexed search
+  (:func:`_side_clearance_fast`, exact) or the full block filter (:func:`_side_clearance`,
+  the reference path).
 
 The **band**: each section polyline lies within its mesh's deflection of the part's section
 (the deformed rim polylines within that times the rim's change of curvature), so a mesh
@@ -232,11 +234,8 @@ class FSField:
         self.line = line_s1
         x, y = line_s1[:, 0], line_s1[:, 1] + design.r_m
         g = np.arctan2(x, y)
-        from gearcad.solids.outline import fs_root_joint
-
-        e = fs_root_joint(profile, design.r_m)
-        g_e = math.atan2(e[0], e[1])
-        self.rim = np.abs(g) > g_e + 1e-9
+        g_d = math.atan2(profile.D[0], profile.D[1] + design.r_m)
+        self.rim = np.abs(g) > g_d + 1e-9
         self.g = g[self.rim]
         self.h = np.hypot(x, y)[self.rim] - design.r_m
         self.axis = int(np.flatnonzero(x == 0.0)[0]) if np.any(x == 0.0) else \

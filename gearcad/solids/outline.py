@@ -2,13 +2,10 @@
 
 Gear frame = S2 of docs/theory.md section 3 for the CS; for the *undeformed* (manufactured) FS the
 same axes, with FS tooth k the S1 tooth whose origin is moved to (0, r_m) and turned clockwise
-by ``k 2 pi / z1`` about the gear centre. In S1 the FS tip line is straight; on the solid the
-tooth is closed by the **tip circle through A** (it differs from the line by ``x^2 / 2r``,
-about 0.25 um at A on the reference design, outside the working flank). Between the teeth the
-solid's root is the FS rim of the checks (:mod:`gearcad.core.rim`) as made, undeformed: the
-**root circle of radius** ``r_m + ds`` about the gear axis, and the concave arc is continued
-beyond D until it meets it (the joint E, :func:`fs_root_joint`), with a corner there. The
-clearance engine and the mesh check of the built parts model the same root.
+by ``k 2 pi / z1`` about the gear centre. In S1 the FS tip and root lines are straight; on the
+solid the tooth is closed by the **tip circle through A** and the **root circle through D**,
+both centred on the gear axis (they differ from the straight lines by ``x^2 / 2r``, about
+0.25 um at A and 2 um at D on the reference design, outside the working flank).
 
 Each outline is a list of :class:`Piece` (a primitive and whether the joint to the next piece
 must be tangent-continuous). :func:`check_outline` verifies endpoint and tangent continuity
@@ -84,27 +81,10 @@ def _shift(prim, dy: float):
     return Line(s(prim.start), s(prim.end))
 
 
-def fs_root_joint(profile, r_m: float) -> tuple[float, float]:
-    """The joint E of the right flank and the root circle (radius ``r_m + ds``) in the gear
-    frame: the concave arc, continued beyond D, meets the circle there (the point nearest D)."""
-    from gearcad.core.cs_flank import circle_circle
-
-    ox, oy = profile.Of
-    pts = circle_circle((0.0, 0.0), r_m + profile.tooth.ds, (ox, oy + r_m), profile.tooth.rho_f)
-    if not pts:
-        raise BuildError("the FS concave arc never reaches the root circle r_m + ds")
-    dx, dy = profile.D[0], profile.D[1] + r_m
-    e = min(pts, key=lambda q: math.hypot(q[0] - dx, q[1] - dy))
-    return float(e[0]), float(e[1])
-
-
 def fs_tooth_pieces(profile, r_m: float) -> list[Piece]:
-    """FS tooth 0 in the gear frame, E' -> A' -> A -> E (left flank, tip circle, right flank;
-    the concave arcs run on beyond D to the root circle, :func:`fs_root_joint`), followed by
-    the root circle arc from E to the next tooth's E'. One FS pitch."""
+    """FS tooth 0 in the gear frame, D' -> A' -> A -> D (left flank, tip circle, right flank),
+    followed by the root circle arc from D to the next tooth's D'. One FS pitch."""
     right = [_shift(p, r_m) for p in profile.flank_chain()]
-    conc = right[-1]
-    right[-1] = Arc(conc.center, conc.radius, conc.start, fs_root_joint(profile, r_m))
     left = [p.mirrored().reversed() for p in reversed(right)]
     r_tip = math.hypot(*right[0].start)
     tip = Arc((0.0, 0.0), r_tip, left[-1].end, right[0].start)
@@ -131,7 +111,7 @@ def fs_outline(profile, r_m: float, z1: int) -> list[Piece]:
 
 
 def fs_tooth_closed(profile, r_m: float) -> list[Piece]:
-    """One FS tooth closed by its root circle arc E -> E' (for the DXF)."""
+    """One FS tooth closed by its root circle arc D -> D' (for the DXF)."""
     tooth = fs_tooth_pieces(profile, r_m)
     r_root = math.hypot(*tooth[-1].prim.end)
     base = Arc((0.0, 0.0), r_root, tooth[-1].prim.end, tooth[0].prim.start)
