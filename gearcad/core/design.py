@@ -293,12 +293,17 @@ def design_from_dict(raw: dict[str, Any], source: str = "", derive_offsets: bool
         pass  # shallow engagement is legal; analysis reports it
     root_clearance = cs["root_clearance"] if cs["root_clearance"] is not None else 0.15 * m
     parts = {k: v for k, v in sec.items() if k not in ("", "gear", "tooth")}
-    return Design(name=sec[""]["name"], module=m, z1=z1, z2=z2, model=wg["model"], lobes=n,
+    design = Design(name=sec[""]["name"], module=m, z1=z1, z2=z2, model=wg["model"], lobes=n,
                   w0=w0, preserve_neutral_length=wg["preserve_neutral_length"], tooth=tooth,
                   g1_tolerance=th["g1_tolerance"], root_clearance=root_clearance,
                   cs_tip_radius=cs["tip_radius"], max_arc_gap=cs["max_arc_gap"],
                   offsets_derived=bool(derive),
                   g1_report=report, parts=parts, source=source, template=_template(raw, derive_offsets))
+    if "modification" in raw:
+        from gearcad.core.modification import modification_of
+
+        modification_of(design)   # one-line errors for modifications the tooth cannot carry
+    return design
 
 
 def _template(raw: dict, derive_offsets: bool | None) -> dict:

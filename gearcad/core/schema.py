@@ -257,6 +257,34 @@ TOLERANCE_SECTION: dict[str, Key] = {  # template [tolerances]: +- tolerance per
 
 
 
+# tooth modifications of the flexspline (gearcad.core.modification); micrometres
+MODIFICATION_SECTION: dict[str, Key] = {
+    "backlash_allowance": Key(float, required=False, default=0.0, check=between(0.0, 100.0),
+                              doc="um: the FS tooth thinned by a normal offset of both flanks "
+                                  "(the CS space stays as designed), every section"),
+    "tip_relief": Key(float, required=False, default=0.0, check=between(0.0, 100.0),
+                      doc="um: depth of the FS tip-corner relief, normal to the flank at the "
+                          "tip line (a straight chamfer; below half the tip width)"),
+    "tip_relief_length": Key(float, required=False, default=0.0, check=between(0.0, 1000.0),
+                             doc="um: length of the relief along the flank from the tip "
+                                 "corner (shorter than the tip arc, the convex arc AB)"),
+    "axial": Key(str, required=False, default="none",
+                 check=one_of("none", "auto", "linear", "crowned"),
+                 doc="law along the face width: 'none'; 'auto' (computed per section by the "
+                     "2D engine); 'linear' or 'crowned' from the four gradients below"),
+    "shift_front": Key(float, required=False, default=0.0, check=between(-100.0, 100.0),
+                       doc="um per mm from the nominal section towards the front (open) end: "
+                           "radial shift of the tooth form, negative towards the axis"),
+    "shift_rear": Key(float, required=False, default=0.0, check=between(-100.0, 100.0),
+                      doc="um per mm towards the rear (diaphragm) end: radial shift"),
+    "thinning_front": Key(float, required=False, default=0.0, check=between(-100.0, 100.0),
+                          doc="um per mm towards the front: normal offset of both flanks, "
+                              "positive thinner"),
+    "thinning_rear": Key(float, required=False, default=0.0, check=between(-100.0, 100.0),
+                         doc="um per mm towards the rear: normal offset, positive thinner"),
+}
+
+
 def _merge(*tables: dict[str, dict[str, Key]]) -> dict[str, dict[str, Key]]:
     out: dict[str, dict[str, Key]] = {}
     for table in tables:
@@ -268,4 +296,5 @@ def _merge(*tables: dict[str, dict[str, Key]]) -> dict[str, dict[str, Key]]:
 #: every section of a design template ("" is the top level) and its keys
 SECTIONS: dict[str, dict[str, Key]] = _merge(
     DESIGN_SECTIONS, PART_SECTIONS,
-    {"check": CHECK_SECTION, "contact": CONTACT_SECTION, "tolerances": TOLERANCE_SECTION})
+    {"check": CHECK_SECTION, "contact": CONTACT_SECTION, "tolerances": TOLERANCE_SECTION,
+     "modification": MODIFICATION_SECTION})

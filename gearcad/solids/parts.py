@@ -116,12 +116,68 @@ class FlexsplineRim(BasePartObject):
     def __init__(self, analysis, dims, check: bool = True, mode=None, sectors: bool = True):
         # inside Flexspline the fused part is checked instead (check=False); benchmarks time
         # the construction alone with check=False
-        solid = _extrude_plan(self, FlexsplinePlan(analysis, dims), dims.face_width,
-                              "flexspline rim", "flexspline rim (flexspline.face_width)", check,
-                              ("z", "module", "pitch_radius", "neutral_radius", "root_radius",
-                               "tip_radius", "bore_radius", "outline_check"), sectors)
+        from gearcad.checks.axial import resolved_for
+
+        mod = resolved_for(analysis)[0]
+        if mod.any:
+            solid = _modified_rim(self, analysis, dims, mod, check)
+        else:
+            solid = _extrude_plan(self, FlexsplinePlan(analysis, dims), dims.face_width,
+                                  "flexspline rim", "flexspline rim (flexspline.face_width)",
+                                  check, ("z", "module", "pitch_radius", "neutral_radius",
+                                          "root_radius", "tip_radius", "bore_radius",
+                                          "outline_check"), sectors)
         super().__init__(Solid(solid))
         self.label = "flexspline_rim"
+
+
+def _modified_rim(part, analysis, dims, mod, check: bool):
+    """The rim of a modified FS (:mod:`gearcad.solids.modified`): the section outlines at the
+    front end face (z = 0), the nominal section and the rear end face, joined by ruled faces
+    (one extruded section when the modification is the same along the face)."""
+    from gearcad.core.modification import section_profile
+    from gearcad.solids import modified as MD
+
+    d, b = analysis.design, dims.face_width
+    law = mod.law
+    if mod.axial == "none" or not any(law.end_values.values()):
+        zs = [0.0, b]
+    elif law.shape == "crowned":
+        zs = list(np.linspace(0.0, b, 9))
+    else:
+        zs = [0.0, mod.nominal_z, b]
+    profiles = [section_profile(d, mod, float(mod.zeta(z))) for z in zs]
+    outlines = [MD.section_outline(p, d.r_m, d.z1) for p in profiles]
+    part.outline_check = check_outline(outlines[0], "flexspline outline (tooth.*, "
+                                       "modification.* keys)", fs_kink_tol(d))
+    for o in outlines[1:]:
+        check_outline(o, "flexspline section outline (modification.* keys)", fs_kink_tol(d))
+    with K.kernel_step("modified flexspline rim (modification.*, flexspline.face_width)"):
+        if len(zs) == 2 and profiles[0] == profiles[1]:
+            ccw = MD.ccw(outlines[0], K)
+            face = K.planar_face(K.outline_wire(ccw), [K.circle_wire(dims.r_bore, ccw=False)])
+            solid = K.single_solid(K.prism(face, b), "flexspline rim")
+        else:
+            solid = MD.lofted_rim(outlines, zs, dims.r_bore, K)
+    part.volume_brep = K.check_valid(solid, "flexspline rim") if check else None
+
+    def area(z):
+        p = section_profile(d, mod, float(mod.zeta(z)))
+        return abs(signed_area(MD.section_outline(p, d.r_m, d.z1)))
+    part.volume_sections = MD.volume_integral(area, zs, dims.r_bore)
+    part.sections = [{"z_mm": float(z), "shift_um": p.shift * 1e3, "thinning_um": p.thinning * 1e3,
+                      "tip_radius": MD.tip_radius(p, d.r_m),
+                      "root_radius": MD.root_radius(p, d.r_m)}
+                     for z, p in zip(zs, profiles)]
+    part.section_outlines = list(zip(zs, outlines))
+    part.modification = mod
+    part.z, part.module, part.pitch_radius = d.z1, d.module, d.r_p1
+    part.neutral_radius, part.bore_radius = d.r_m, dims.r_bore
+    part.root_radius = dims.r_root
+    part.tip_radius = dims.r_tip
+    part.face_width = b
+    part.plan = None
+    return solid
 
 
 def _fs_body_profile(f):
