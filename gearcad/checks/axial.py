@@ -31,6 +31,10 @@ from gearcad.core.modification import (UM, AxialLaw, Modification, coning_factor
 SOLVE_TOL = 2e-5
 #: levels of the table that checks a law (front to rear, end faces included)
 LEVELS = 9
+#: inner levels (fractions of each half) at which the automatic law is checked and steepened
+INNER_LEVELS = (0.25, 0.5, 0.75)
+#: clearance gained per mm of inward radial shift, about (the step that steepens a half)
+CLEARANCE_PER_SHIFT = 0.5
 
 
 class ModifiedEngine(ClearanceEngine):
@@ -129,7 +133,25 @@ def auto_law(design, cs, mod: Modification, angles: int = 181, cup_length=None) 
     xr, nr = _end_shift(design, cs, mod, -law.zeta_rear, target, angles, cup_length)
     law = replace(law, shape="linear", shift_front=xf / law.zeta_front,
                   shift_rear=xr / law.zeta_rear, thinning_front=0.0, thinning_rear=0.0)
-    return {"law": law, "target": target, "evaluations": 1 + nf + nr}
+    # more levels: sections inside each half that fall short of the target steepen that half
+    evals = 1 + nf + nr
+    got = {}
+    for side, end in (("front", law.zeta_front), ("rear", -law.zeta_rear)):
+        worst = (0.0, None)
+        for frac in INNER_LEVELS:
+            zeta = frac * end
+            f = float(coning_factor(design, zeta, cup_length))
+            c = section_clearance(design, cs, section_profile(design, mod, zeta, law), f,
+                                  angles)["min_clearance"]
+            evals += 1
+            if target - c > worst[0]:
+                worst = (target - c, zeta)
+        if worst[1] is not None and worst[0] > SOLVE_TOL:
+            got[side] = worst[0] / (CLEARANCE_PER_SHIFT * abs(worst[1]))
+    law = replace(law, shift_front=law.shift_front - got.get("front", 0.0),
+                  shift_rear=law.shift_rear - got.get("rear", 0.0))
+    return {"law": law, "target": target, "evaluations": evals,
+            "steepened_um_per_mm": {k: v / UM for k, v in got.items()}}
 
 
 def resolved(design, cs, mod: Modification | None = None, angles: int = 181,

@@ -1,0 +1,173 @@
+"""Tooth modifications: the [modification] keys, the exact modified sections, the automatic
+axial law judged by the 2D engine per section, and the lofted flexspline rim."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gearcad.core.errors import DesignError
+
+REF_MOD = {"axial": "auto", "backlash_allowance": 2.0, "tip_relief": 1.0,
+           "tip_relief_length": 30.0}
+
+
+@pytest.fixture(scope="module")
+def modified(reference_design, exact_analysis):
+    """The reference with the automatic law: design, analysis (the CS is the nominal one),
+    resolved modification."""
+    from dataclasses import replace
+
+    from gearcad.checks.axial import resolved_for
+
+    d = reference_design.replace(modification=REF_MOD)
+    a = replace(exact_analysis, design=d)
+    return d, a, resolved_for(a)
+
+
+@pytest.mark.parametrize("mod, key", [
+    ({"tip_relief": 1.0, "tip_relief_length": 900.0}, "modification.tip_relief_length"),
+    ({"axial": "linear", "thinning_front": 60.0}, "modification.thinning_front"),
+    ({"axial": "auto", "backlash_allowance": 150.0}, "modification.backlash_allowance"),
+    ({"axial": "taper"}, "modification.axial"),
+])
+def test_invalid_modifications_are_one_line_errors(reference_design, mod, key):
+    with pytest.raises(DesignError) as err:
+        reference_design.replace(modification=mod)
+    msg = str(err.value)
+    assert "\n" not in msg and msg.startswith(key), msg
+
+
+def test_without_axial_law_the_front_interferes_as_before(reference_design, exact_analysis):
+    from gearcad.checks.axial import section_clearance
+    from gearcad.checks.coning import coning_factors
+
+    f = coning_factors(reference_design)[0]
+    c = section_clearance(reference_design, exact_analysis.cs, exact_analysis.profile, f)
+    assert c["min_clearance"] == pytest.approx(-13.74e-3, abs=0.05e-3)
+    assert abs(c["worst_phi"]) < 0.1          # near the major axis
+
+
+def test_backlash_allowance_is_a_normal_offset_of_the_flanks(reference_design, exact_analysis):
+    from gearcad.checks.axial import section_engine
+    from gearcad.core.modification import ModifiedProfile
+
+    d, a = reference_design, exact_analysis
+    phi = 2 * math.pi * np.arange(4) / d.z1
+    e0 = section_engine(d, a.cs, a.profile, 1.0)
+    e2 = section_engine(d, a.cs, ModifiedProfile.of_section(d.tooth, d.module, thinning=2e-3),
+                        1.0)
+    b0, b2 = e0.backlash(phi), e2.backlash(phi)
+    np.testing.assert_allclose(b2["clearance_right"] - b0["clearance_right"], 2e-3, atol=5e-5)
+    lo, hi = e0.kin.lobe
+    grid = np.linspace(lo, hi, 721, endpoint=False)
+    m0 = min(x.min() for x in e0.clearance(grid))
+    m2 = min(x.min() for x in e2.clearance(grid))
+    assert m2 - m0 == pytest.approx(2e-3, abs=0.1e-3)
+
+
+def test_tip_relief_removes_the_tip_corner_touch_only(reference_design, exact_analysis):
+    from gearcad.checks.axial import section_engine
+    from gearcad.core.modification import ModifiedProfile
+
+    d, a = reference_design, exact_analysis
+    e0 = section_engine(d, a.cs, a.profile, 1.0)
+    er = section_engine(d, a.cs, ModifiedProfile.of_section(d.tooth, d.module,
+                                                            relief=(1e-3, 30e-3)), 1.0)
+    lo, hi = e0.kin.lobe
+    grid = np.linspace(lo, hi, 721, endpoint=False)
+    r0, l0 = e0.clearance(grid)
+    rr, lr = er.clearance(grid)
+    corner = np.argmin(l0)                       # the tip-corner touch of the reference
+    assert l0[corner] < -0.05e-3 and lr[corner] > l0[corner] + 0.5e-3
+    # away from the corner the flank meshes exactly as before
+    same = (np.abs(r0 - rr) < 1e-12)
+    assert same.mean() > 0.5
+    k = np.argmin(np.where(same, r0, np.inf))
+    assert rr[k] == r0[k]
+
+
+def test_auto_law_meshes_every_section_of_the_reference(modified):
+    from gearcad.checks.axial import axial_table
+
+    d, a, (mod, how, _) = modified
+    law = mod.law
+    assert law.shift_front < 0 and law.shift_rear < 0     # both ends move inward: no one taper
+    table = axial_table(d, a.cs, mod, levels=5)
+    worst = min(r["min_clearance_um"] for r in table)
+    assert worst >= how["target"] * 1e3 - 0.05 and worst > 1.8
+    assert abs(law.taper_angles_deg()["front"]) < 1.0
+
+
+def test_auto_law_meshes_a_three_lobe_design():
+    from designs import make_template
+
+    from gearcad.checks.axial import axial_table, resolved
+    from gearcad.core.analysis import analyze
+    from gearcad.core.design import design_from_dict
+
+    t = make_template(25, 100, 3, "cosine", 1.0, name="three-lobe")
+    t["modification"] = {"axial": "auto", "backlash_allowance": 2.0}
+    d = design_from_dict(t)
+    a = analyze(d, "exact", "envelope", 401)
+    mod, how = resolved(d, a.cs, angles=61)
+    table = axial_table(d, a.cs, mod, levels=3, angles=61)
+    assert min(r["min_clearance_um"] for r in table) >= how["target"] * 1e3 - 0.1
+
+
+@pytest.fixture(scope="module")
+def lofted(modified, tmp_path_factory):
+    from gearcad.solids import parts as P
+    from gearcad.solids.dims import part_dims
+    from gearcad.solids.export import export_step
+
+    d, a, _ = modified
+    dims = part_dims(d, a).flexspline
+    rim = P.FlexsplineRim(a, dims, check=True)
+    return dims, rim, export_step(rim, tmp_path_factory.mktemp("rim") / "rim.step")
+
+
+@pytest.mark.xfail(strict=True, reason="the ruled faces between sections are B-spline "
+                   "surfaces: the lofted rim's STEP is about 6.3 MB, the aim is 3 MB")
+def test_lofted_rim_step_size(lofted):
+    assert lofted[2].stat().st_size < 3e6
+
+
+def test_lofted_rim_carries_the_law(modified, lofted):
+    from OCP.BRepCheck import BRepCheck_Analyzer
+
+    from gearcad.solids.kernel import volume
+    from build123d import import_step
+
+    d, a, (mod, _, _) = modified
+    dims, rim, path = lofted
+    assert rim.volume_brep == pytest.approx(rim.volume_sections, rel=1e-7)
+    read = import_step(str(path))            # build123d's reader (OCCT underneath)
+    assert read.is_valid
+    shape = read.wrapped
+    assert BRepCheck_Analyzer(shape).IsValid()
+    assert volume(shape) == pytest.approx(rim.volume_sections, rel=1e-6)
+    # tip radius at each end face: the nominal section's changed by the law's end value
+    nominal = rim.sections[1]["tip_radius"]
+    ends = mod.law.end_values
+    for z, want in ((0.0, ends["shift_front"]), (dims.face_width, ends["shift_rear"])):
+        r = _cap_tip_radius(shape, z)
+        assert r - nominal == pytest.approx(want, abs=1e-4)
+
+
+def _cap_tip_radius(shape, z: float) -> float:
+    from OCP.BRep import BRep_Tool
+    from OCP.TopAbs import TopAbs_VERTEX
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    ex = TopExp_Explorer(shape, TopAbs_VERTEX)
+    best = 0.0
+    while ex.More():
+        p = BRep_Tool.Pnt_s(TopoDS.Vertex(ex.Current()))
+        if abs(p.Z() - z) < 1e-6:
+            best = max(best, math.hypot(p.X(), p.Y()))
+        ex.Next()
+    return best
