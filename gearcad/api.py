@@ -35,8 +35,15 @@ Progress = Callable[[str], None] | None
 def analyze(design: Design, principle: str = "exact", theory: str = "envelope",
             samples: int = 1001) -> Analysis:
     """The conjugate analysis of ``design``: the CS tooth as the envelope of the FS tooth
-    family (``principle`` "exact" or "approximate"; ``theory`` "envelope" or "kinematic")."""
-    return _analyze(design, principle, theory, samples)
+    family (``principle`` "exact" or "approximate"; ``theory`` "envelope" or "kinematic").
+    A tooth modification with ``axial = "auto"`` gets its law here (the 2D engine per axial
+    section, :mod:`gearcad.checks.axial`), so that the solids and the checks share it."""
+    a = _analyze(design, principle, theory, samples)
+    if "modification" in (design.parts or {}):
+        from gearcad.checks.axial import with_resolved_modification
+
+        a = with_resolved_modification(a)
+    return a
 
 
 # ---------------------------------------------------------------------------------------------

@@ -41,7 +41,13 @@ def imports_of(path: Path) -> set[str]:
     name = module_name(path)
     pkg = name if path.name == "__init__.py" else name.rpartition(".")[0]
     out = set()
+    # imports under ``if TYPE_CHECKING:`` never run (annotations only): not counted
+    skip = {id(n) for blk in ast.walk(tree) if isinstance(blk, ast.If)
+            and isinstance(blk.test, ast.Name) and blk.test.id == "TYPE_CHECKING"
+            for stmt in blk.body for n in ast.walk(stmt)}
     for node in ast.walk(tree):
+        if id(node) in skip:
+            continue
         if isinstance(node, ast.Import):
             out.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):

@@ -20,10 +20,10 @@ def modified(reference_design, exact_analysis):
     resolved modification."""
     from dataclasses import replace
 
-    from gearcad.checks.axial import resolved_for
+    from gearcad.checks.axial import resolved_for, with_resolved_modification
 
     d = reference_design.replace(modification=REF_MOD)
-    a = replace(exact_analysis, design=d)
+    a = with_resolved_modification(replace(exact_analysis, design=d))
     return d, a, resolved_for(a)
 
 
@@ -171,3 +171,18 @@ def _cap_tip_radius(shape, z: float) -> float:
             best = max(best, math.hypot(p.X(), p.Y()))
         ex.Next()
     return best
+
+
+def test_the_solids_refuse_an_unresolved_automatic_law(reference_design, exact_analysis):
+    """The solids sit below the checks: an ``axial = "auto"`` law must come resolved with the
+    analysis (gearcad.analyze does it), else the build stops in one line."""
+    from dataclasses import replace
+
+    from gearcad.core.errors import BuildError
+    from gearcad.solids import parts as P
+    from gearcad.solids.dims import part_dims
+
+    d = reference_design.replace(modification=REF_MOD)
+    a = replace(exact_analysis, design=d)
+    with pytest.raises(BuildError, match="modification.axial = 'auto'"):
+        P.FlexsplineRim(a, part_dims(d, a).flexspline, check=False)

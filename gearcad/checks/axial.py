@@ -161,7 +161,7 @@ def resolved(design, cs, mod: Modification | None = None, angles: int = 181,
     if mod.axial != "auto":
         return mod, {}
     got = auto_law(design, cs, mod, angles, cup_length)
-    return replace(mod, law=got["law"]), got
+    return replace(mod, law=got["law"], resolved=True), got
 
 
 def axial_table(design, cs, mod: Modification, levels: int = LEVELS, angles: int = 181,
@@ -204,6 +204,18 @@ __all__ = ["ModifiedEngine", "auto_law", "axial_table", "modification_record", "
 
 
 _RESOLVED: dict = {}
+#: how each resolved modification was found (the analysis carrying it is a new object)
+_HOW: dict = {}
+
+
+def with_resolved_modification(analysis, angles: int = 181):
+    """``analysis`` carrying its design's modification with the law resolved (``"auto"``
+    computed by the 2D engine per section) in ``analysis.modification``: what the solids
+    build (they sit below the checks and take the law from there)."""
+    from dataclasses import replace as _replace
+
+    mod = resolved_for(analysis, angles)[0]
+    return analysis if analysis.modification is mod else _replace(analysis, modification=mod)
 
 
 def resolved_for(analysis, angles: int = 181) -> tuple[Modification, dict, list[dict]]:
@@ -213,11 +225,15 @@ def resolved_for(analysis, angles: int = 181) -> tuple[Modification, dict, list[
     hit = _RESOLVED.get(key)
     if hit is not None and hit[0] is analysis:
         return hit[1]
-    mod = modification_of(analysis.design)
-    if not mod.any:
+    mod = analysis.modification or modification_of(analysis.design)
+    if mod.resolved:
+        known = _HOW.get(id(mod))
+        got = (mod, known[1] if known is not None and known[0] is mod else {}, [])
+    elif not mod.any:
         got = (mod, {}, [])
     else:
         mod, how = resolved(analysis.design, analysis.cs, mod, angles)
+        _HOW[id(mod)] = (mod, how)
         got = (mod, how, [])
     _RESOLVED[key] = (analysis, got)
     return got

@@ -8,7 +8,7 @@ from dataclasses import replace
 
 from gearcad.cli import count, positive
 from gearcad.files import outputs
-from gearcad.core.analysis import analyze
+from gearcad.api import analyze
 from gearcad.files.templates import load_design
 from gearcad.solids.build import _formats, build_all
 from gearcad.solids.worker import start_build

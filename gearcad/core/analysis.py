@@ -40,6 +40,9 @@ class ConjugateAnalysis:
     contact: np.ndarray          # bool per root
     cs: CSFlank
     timings: dict = field(default_factory=dict)
+    #: the design's tooth modification with its axial law resolved, where a layer above has
+    #: computed it (``axial = "auto"``: gearcad.checks.axial); None: read from the design
+    modification: object = None
 
     @property
     def cover_depth(self) -> np.ndarray:

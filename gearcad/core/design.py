@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from gearcad.core.errors import DesignError
-from gearcad.core.schema import FS_FACE_WIDTH_PER_D1, FS_LENGTH_PER_D1, SECTIONS, Key
+from gearcad.core.schema import SECTIONS, Key, flexspline_axial  # noqa: F401 (re-exported)
 
 def all_sections() -> dict[str, dict[str, Key]]:
     return SECTIONS
@@ -327,15 +327,3 @@ def check_name(name: Any, where: str = "name") -> str:
             else repr(name[:57]) + "..."
         raise DesignError(f"{where} = {shown}: a name must be {NAME_LIMIT}")
     return name
-
-
-def flexspline_axial(design: Design) -> tuple[float, float]:
-    """``(face width b, length L)`` of the flexspline, mm: the template's
-    ``flexspline.face_width`` and ``flexspline.length``, else the defaults above."""
-    fs = (design.parts or {}).get("flexspline", {}) or {}
-    d1 = 2 * design.r_p1
-    b = fs.get("face_width")
-    L = fs.get("length")
-    return (FS_FACE_WIDTH_PER_D1 * d1 if b is None else float(b),
-            FS_LENGTH_PER_D1 * d1 if L is None else float(L))
-

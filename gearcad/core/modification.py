@@ -28,13 +28,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gearcad.core.design import Design, ToothParams, flexspline_axial
 from gearcad.core.errors import DesignError
 from gearcad.core.geometry2d import Arc, Line, mirror_chain
 from gearcad.core.profile import ToothProfile
+from gearcad.core.schema import flexspline_axial
+
+if TYPE_CHECKING:       # annotations only: the design validates its modification through here
+    from gearcad.core.design import Design, ToothParams
 
 UM = 1e-3   # mm per micrometre
 
@@ -110,6 +114,8 @@ class Modification:
     law: AxialLaw = AxialLaw()
     nominal_z: float = 0.0           # axial position of the nominal section, from the front
     face_width: float = 0.0
+    #: False for ``axial = "auto"`` until its law is computed (gearcad.checks.axial)
+    resolved: bool = True
 
     @property
     def any(self) -> bool:
@@ -156,7 +162,8 @@ def modification_of(design: Design) -> Modification:
                        axial=sec.get("axial", "none"),
                        law=law if sec.get("axial") in ("linear", "crowned") else AxialLaw(
                            zeta_front=nominal_z, zeta_rear=b - nominal_z),
-                       nominal_z=nominal_z, face_width=b)
+                       nominal_z=nominal_z, face_width=b,
+                       resolved=sec.get("axial", "none") != "auto")
     validate(design, mod)
     return mod
 

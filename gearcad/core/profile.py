@@ -14,11 +14,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gearcad.core.design import Design, ToothParams
 from gearcad.core.geometry2d import Arc, Line, mirror_chain
+
+if TYPE_CHECKING:                      # annotations only: the design imports no profile
+    from gearcad.core.design import Design, ToothParams
 
 SEGMENTS = ("convex", "tangent", "concave")
 

@@ -115,6 +115,18 @@ _P = dict(required=False, default=None, check=positive)
 FS_FACE_WIDTH_PER_D1 = 0.1
 FS_LENGTH_PER_D1 = 0.6
 
+
+def flexspline_axial(design) -> tuple[float, float]:
+    """``(face width b, length L)`` of the flexspline, mm: the template's
+    ``flexspline.face_width`` and ``flexspline.length``, else the defaults
+    ``FS_FACE_WIDTH_PER_D1`` and ``FS_LENGTH_PER_D1`` of ``d1``."""
+    fs = (design.parts or {}).get("flexspline", {}) or {}
+    d1 = 2 * design.r_p1
+    b = fs.get("face_width")
+    L = fs.get("length")
+    return (FS_FACE_WIDTH_PER_D1 * d1 if b is None else float(b),
+            FS_LENGTH_PER_D1 * d1 if L is None else float(L))
+
 PART_SECTIONS: dict[str, dict[str, Key]] = {
     "flexspline": {
         "type": Key(str, required=False, default="cup", check=one_of("cup", "hat"),

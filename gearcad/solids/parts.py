@@ -23,6 +23,7 @@ import math
 import numpy as np
 from build123d import BaseLineObject, BasePartObject, BaseSketchObject, Color, Face, Solid, Wire
 
+from gearcad.core.errors import BuildError
 from gearcad.solids import kernel as K
 from gearcad.solids.dims import PART_NAMES
 from gearcad.solids.outline import (biarc_outline, check_outline, cs_outline, cs_space_pieces, fs_kink_tol,
@@ -116,9 +117,12 @@ class FlexsplineRim(BasePartObject):
     def __init__(self, analysis, dims, check: bool = True, mode=None, sectors: bool = True):
         # inside Flexspline the fused part is checked instead (check=False); benchmarks time
         # the construction alone with check=False
-        from gearcad.checks.axial import resolved_for
+        from gearcad.core.modification import modification_of
 
-        mod = resolved_for(analysis)[0]
+        mod = analysis.modification or modification_of(analysis.design)
+        if not mod.resolved:
+            raise BuildError("modification.axial = 'auto': the law is computed by the checks "
+                             "before the solids are built (gearcad.analyze does it)")
         if mod.any:
             solid = _modified_rim(self, analysis, dims, mod, check)
         else:
