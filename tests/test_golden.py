@@ -116,3 +116,44 @@ def test_coning_front_section_is_the_brute_force_one(figures, reference_design, 
 
 def test_cs_tip_circle_matches_the_published_study(figures):
     assert figures["CS tip circle"][1] == pytest.approx(25.56, abs=0.01)
+
+
+# ---------------------------------------------------------------------------------------------
+# the loaded-behaviour table (gearcad load on the reference)
+
+
+def load_table() -> dict[str, str]:
+    text = README.read_text(encoding="utf-8")
+    block = text.split("<!-- golden-load:start -->")[1].split("<!-- golden-load:end -->")[0]
+    rows = {}
+    for line in block.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 3 and not set(cells[0]) <= set("-: ") and cells[0] != "figure":
+            rows[cells[0]] = cells[1]
+    return rows
+
+
+def test_the_loaded_table_reads_as_gearcad_load_computes_it(exact_analysis):
+    import gearcad
+    from gearcad.engineering.load import loaded_section
+
+    s = loaded_section(gearcad.load(exact_analysis))
+    k = s["torsional_stiffness_Nm_per_rad"]
+    e = s["efficiency"]
+    rated = s["rated_torque_Nm"]
+    eff = e["table"][e["speeds_rpm"].index(1000.0)][e["torques_Nm"].index(rated)]
+    st = s["fs_stress_MPa"]
+    want = {
+        f"K1 / K2 / K3, N m/rad (T1 = {k['T1_Nm']:.1f}, T2 = {k['T2_Nm']:.1f} N m)":
+            " / ".join(f"{k[n] / 1e4:.1f}e4" for n in ("K1", "K2", "K3")),
+        f"twist at {rated:g} N m; lost motion at +-4 %":
+            f"{s['twist_at_rated_arcmin']:.1f} arcmin; {s['lost_motion_arcmin']:.2f} arcmin",
+        "efficiency, 1000 rpm, rated torque": f"{eff * 100:.0f} %",
+        "FS Goodman safety factor at rated":
+            f"{st['safety_factor']:.1f} ({st['critical'].replace('_', ' ')})",
+        "FS rim bending stress": f"{st['rim_bending']:.1f} MPa (closed form "
+                                 f"{st['rim_bending_closed_form']:.1f} MPa)",
+    }
+    assert load_table() == want
+    # the ring stress is the thin-ring closed form of the two-lobe cosine (1 %)
+    assert st["rim_bending"] == pytest.approx(st["rim_bending_closed_form"], rel=0.01)

@@ -516,6 +516,9 @@ def design_output(out: str | Path, name: str, keep_existing: bool = True):
                     journal.unlink(missing_ok=True)
                 raise
             else:
-                journal.unlink(missing_ok=True)
-                if backup is not None:
-                    _remove(backup)
+                # the new folder is in place: an interrupt now must not leave the old one
+                # half removed
+                with signals_held():
+                    journal.unlink(missing_ok=True)
+                    if backup is not None:
+                        _remove(backup)
