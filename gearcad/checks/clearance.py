@@ -57,7 +57,7 @@ from gearcad.core.geometry2d import (Arc, Line, arc_distance, cross, rotate_chai
                                      s2_to_s1, segment_distance)
 from gearcad.core.conjugate import refine_brackets
 from gearcad.core.kinematics import ExactKinematics, Pose
-from gearcad.core.rim import RimArcs, rim_arcs
+from gearcad.core.rim import RimArcs, inside_side, rim_arcs
 
 G1_TURN = 1e-9   # rad: corners turning less than this are treated as smooth
 
@@ -330,16 +330,10 @@ class ClearanceEngine:
             dist = np.minimum(dist, arc_distance(qf[:, 0], qf[:, 1], take(cx), take(cy), take(r),
                                                  sd[pose_i], ed[pose_i], sg))
         x, y = qf[:, 0], qf[:, 1]
-        prof, th = self.profile, self.profile.tooth
-        ey = rim.joint[pose_i, 1]
-        # inside the flank (the concave arc continued below D down to E)
-        ox, oy = prof.Of
-        xf = ox - np.sqrt(np.maximum(th.rho_f ** 2 - (oy - np.clip(y, ey, prof.y_root)) ** 2, 0.0))
-        x_flank = np.where(y >= prof.y_root, prof.flank_x(y), xf)
-        in_tooth = (y <= prof.y_tip) & (y >= ey) & (x <= x_flank)
-        under_rim = np.hypot(x, y - rim.center_y[pose_i]) <= rim.radius[pose_i]
+        inside = inside_side(self.profile, x, y, rim.joint[pose_i, 1], rim.center_y[pose_i],
+                             rim.radius[pose_i])
         span = (x >= 0) & (x <= rim.end[pose_i, 0])
-        out = np.where(in_tooth | under_rim, -dist, dist)
+        out = np.where(inside, -dist, dist)
         return np.where(span, out, np.inf).reshape(V, M)
 
     def right_clearance(self, pose: Pose, chunk: int = 8192) -> np.ndarray:

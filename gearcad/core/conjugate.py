@@ -18,6 +18,7 @@ from gearcad.core.design import Design
 from gearcad.core.kinematics import Kinematics, make_kinematics
 from gearcad.core.meshing_equation import THEORIES, scan_matrix
 from gearcad.core.profile import ToothProfile
+from gearcad.core.rim import inside_side
 
 DEFAULT_SCAN = 1024        # grid cells over one lobe
 GOLDEN_ITERATIONS = 20     # golden-section steps per refined cell of the contact test
@@ -217,11 +218,7 @@ def cell_signed_distance(profile, x, y, rim_right, rim_left) -> np.ndarray:
     dist = np.minimum(dist, d_rim)
     # inside: under the tip line and inside the flank (concave arc continued down to E), or
     # under the rim arc; within the cell's span
-    yc = np.clip(y, ey, profile.y_root)
-    xf = ofx - np.sqrt(np.maximum(th.rho_f ** 2 - (ofy - yc) ** 2, 0.0))
-    x_flank = np.where(y >= profile.y_root, profile.flank_x(y), xf)
-    inside = (((y <= profile.y_tip) & (y >= ey) & (xa <= x_flank))
-              | (np.hypot(xa, y - cy) <= R)) & (xa <= mx)
+    inside = inside_side(profile, xa, y, ey, cy, R) & (xa <= mx)
     return np.where(inside, dist, -dist)
 
 

@@ -108,3 +108,19 @@ def rim_path_radius(kin, ds: float, cells: int = 4001) -> float:
     x = p.o2[0] + ds * np.sin(p.psi)
     y = p.o2[1] + ds * np.cos(p.psi)
     return float(np.hypot(x, y).max())
+
+
+def inside_side(profile, x, y, joint_y, center_y, radius):
+    """Whether S1 points ``(x, y)`` (``x >= 0``: the right side; pass ``|x|`` for a whole
+    cell) lie in the material of the tooth side: under the tip line and inside the flank (the
+    concave arc continued below D down to the flank-rim joint E at height ``joint_y``), or
+    under the rim circle about ``(0, center_y)`` of ``radius``. The span of the side is the
+    caller's to apply."""
+    th = profile.tooth
+    ox, oy = profile.Of
+    yc = np.clip(y, joint_y, profile.y_root)
+    xf = ox - np.sqrt(np.maximum(th.rho_f ** 2 - (oy - yc) ** 2, 0.0))
+    x_flank = np.where(y >= profile.y_root, profile.flank_x(y), xf)
+    in_tooth = (y <= profile.y_tip) & (y >= joint_y) & (x <= x_flank)
+    return in_tooth | (np.hypot(x, y - center_y) <= radius)
+
