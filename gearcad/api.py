@@ -142,11 +142,14 @@ class CheckResult:
     name: str
     verdict: str                 # "meshes" or "interferes"
     verdict_text: str
-    min_clearance: float         # over the 2D sweep; negative: penetration depth
+    min_clearance: float         # over the face width, as the verdict counts it (the 2D
+    #                              engine and the mesh check of the built parts); negative:
+    #                              penetration depth
     max_penetration: float
     tolerance: float             # allowed penetration: the CS flank as built from the exact
     #                              conjugate (+1 nm), or [check] allowed_penetration
-    worst: dict                  # tooth, theta, phi, flank of the minimum clearance
+    worst: dict                  # section, tooth, theta, phi, flank and source (2D engine or
+    #                              mesh check) of the minimum clearance
     backlash: tuple              # per tooth from the major axis (dicts)
     teeth_in_contact: tuple[int, int]
     report: dict = field(repr=False, default_factory=dict)
@@ -156,6 +159,12 @@ class CheckResult:
     @property
     def meshes(self) -> bool:
         return self.verdict == "meshes"
+
+    @property
+    def sections(self) -> tuple:
+        """Per section of the face width (front to rear): the 2D engine's and the mesh check's
+        smallest clearance, the one that counts and where (dicts, mm and rad)."""
+        return tuple(self.report.get("summary", {}).get("face_width", ()))
 
     @property
     def exit_status(self) -> int:
@@ -170,19 +179,31 @@ class CheckResult:
 
 
 def check(analysis: Analysis, out_dir=None, progress: Progress = None, *,
-          run_3d: bool = False, **settings) -> CheckResult:
-    """Place the FS teeth on the deformed neutral curve over the WG angles and check them
-    against the CS of ``analysis``: clearance map, backlash, trajectories, coning sections and
-    (``run_3d``) the trimesh/FCL check. ``settings``: ``angles``, ``angles_3d``,
-    ``tessellation``, ``contact_tol``, ``backlash_teeth``, ``coning``, ``cup_length``, as the
+          run_3d: bool = True, parts: "Parts | None" = None, fs_step=None, cs_step=None,
+          **settings) -> CheckResult:
+    """Check the set over the whole face width: the FS teeth placed on the deformed neutral
+    curve over the WG angles against the CS of ``analysis`` by the exact 2D engine (clearance
+    map, backlash, trajectories, coning sections) and, with ``run_3d``, the mesh check of the
+    built parts (:mod:`gearcad.checks.parts_check`): the solids of ``parts`` (from
+    :func:`build`) where given, else built anew, or the STEP files ``fs_step`` and
+    ``cs_step`` (checked first for being this design's parts: a one-line DesignError or
+    BuildError otherwise). ``settings``: ``angles``, ``angles_3d``, ``tessellation``,
+    ``sections``, ``contact_tol``, ``backlash_teeth``, ``coning``, ``cup_length``, as the
     ``[check]`` keys, ``allowed_penetration`` (um) included. With ``out_dir`` the report is
     written to ``out_dir/check/``."""
     from gearcad.checks import pipeline
     from gearcad.checks.settings import resolve_settings
+    from gearcad.core.errors import DesignError
 
     s = resolve_settings(analysis.design, analysis.principle, run_3d, len(set(analysis.roots.s)),
                          settings.pop("coning", None), **settings)
-    ctx, report = pipeline.evaluate(analysis.design, s, analysis, progress)
+    if (fs_step is not None or cs_step is not None) and not s.run_3d:
+        raise DesignError("fs_step/cs_step: the given parts are checked by the mesh check, "
+                          "which run_3d=False (or [check] parts_check = false) turns off")
+    built = None if parts is None else {"flexspline": parts.flexspline.shape,
+                                        "circular_spline": parts.circular_spline.shape}
+    ctx, report = pipeline.evaluate(analysis.design, s, analysis, progress, built=built,
+                                    fs_step=fs_step, cs_step=cs_step)
     if out_dir is not None:
         pipeline.write_report(ctx, report, out_dir)
     return check_result(report)
@@ -207,8 +228,7 @@ STEPS = ("analyze", "build", "check")
 
 def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
         formats=("step", "stl", "dxf"), angles: int | None = None, run_3d: bool = True,
-        steps=STEPS, progress: Progress = print, parallel: bool = True,
-        coning_in_verdict: bool | None = None) -> dict:
+        steps=STEPS, progress: Progress = print, parallel: bool = True) -> dict:
     """The main job: analysis, solids and checks of one design into ``out_dir``
     (``analysis.json``, ``conjugate.png``, the solids, ``check/``); returns what it wrote:
     ``warnings`` (every warning of the design: the analysis and the contact quantities, the
@@ -221,8 +241,13 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
     analysis so that it loads the CAD kernel meanwhile, while this process writes the analysis
     record and runs the checks; the check report is drawn meanwhile and moved into place only
     once the solids are complete, so a failing build leaves the same files behind as in the sequential
-    order (``parallel=False``), and the files are the same either way."""
-    from gearcad.checks.pipeline import contact_section, design_warnings
+    order (``parallel=False``), and the files are the same either way. The mesh check of the
+    built parts runs in a forked process of its own, started with the solids worker: it loads
+    the CAD kernel while this process analyses, then builds the flexspline and the circular
+    spline (the same construction as the solids written to STEP) and checks them while this
+    process runs the 2D stages and the worker exports."""
+    from gearcad.checks.pipeline import contact_section, design_warnings, start_parts_job
+    from gearcad.checks.settings import resolve_settings
     from gearcad.files import outputs
     from gearcad.engineering.analysis_report import analysis_record, summary
     from gearcad.engineering.contact import contact_quantities
@@ -232,7 +257,11 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
     out_dir = Path(out_dir)
     result: dict = {"name": design.name, "out": str(out_dir), "warnings": []}
     n = len(steps)
-    worker = None
+    worker = parts_job = settings = None
+    if "check" in steps:
+        # resolved before any work, so that a bad [check] key fails at once
+        settings = resolve_settings(design, principle, run_3d, samples, None, angles=angles)
+        parts_job = start_parts_job(settings, parallel=parallel)
     if "build" in steps and "check" in steps and parallel:
         from gearcad.solids.worker import start_build
 
@@ -243,6 +272,8 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
         a = analyze(design, principle, "envelope", samples)
         if worker is not None:
             worker.send_analysis(a)
+        if parts_job is not None:
+            parts_job.send_analysis(a)
         agreement = theory_agreement(a)
         cq = contact_quantities(a)
         say(summary(a, agreement, cq))
@@ -268,8 +299,8 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
         if "check" in steps:
             k += 1
             say(f"[{k}/{n}] meshing checks ...")
-            report = _check_job(design, a, out_dir, angles, principle, run_3d, progress,
-                                worker, result, coning_in_verdict, cq)
+            report = _check_job(design, a, out_dir, settings, progress, worker, result, cq,
+                                parts_job)
             result["warnings"] = list(report["warnings"])
             # the full report is check/report.json; the job's result keeps the verdict and paths
             result["check"] = {k2: report[k2] for k2 in ("summary", "backlash", "paths",
@@ -278,21 +309,20 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
     finally:
         if worker is not None:
             worker.close()
+        if parts_job is not None:
+            parts_job.close()
     return result
 
 
-def _check_job(design, a, out_dir, angles, principle, run_3d, progress, worker, result,
-               coning_in_verdict=None, contact=None) -> dict:
+def _check_job(design, a, out_dir, settings, progress, worker, result, contact=None,
+               parts_job=None) -> dict:
     """The checks (as :func:`gearcad.checks.pipeline.check_all`); with a build ``worker``, the
     report is drawn meanwhile and moved into place once the worker has delivered the solids
     (its error is raised instead, and no report is left)."""
     from gearcad.checks import pipeline
-    from gearcad.checks.settings import resolve_settings
 
     t0 = time.perf_counter()
-    settings = resolve_settings(design, principle, run_3d, len(set(a.roots.s)), None, angles=angles,
-                                coning_in_verdict=coning_in_verdict)
-    ctx, report = pipeline.evaluate(design, settings, a, progress, contact)
+    ctx, report = pipeline.evaluate(design, settings, a, progress, contact, parts_job=parts_job)
 
     def solids_done():
         result["build"] = worker.result()

@@ -2,8 +2,11 @@
 
 ``run_checks(design, out_dir, ...)`` resolves the settings, builds the exact 2D clearance engine
 (the FS always moves by the exact kinematics; the CS comes from the chosen principle) and runs
-the stages in order: 2D sweep, backlash, trajectories, coning sections, 3D interference check
-and the report. Each stage takes the :class:`CheckContext` and the results of the stages before
+the stages in order: 2D sweep, backlash, trajectories, coning sections, the mesh check of the
+built parts (:mod:`gearcad.checks.parts_job`, started beside the 2D stages) and the report.
+The verdict covers the whole face width: every section of the 2D coning stage and of the mesh
+check enters it (``[check] coning = false``: the nominal section only, and the sentence says
+so), and where the 2D engine and the mesh check differ beyond the band the deeper one counts. Each stage takes the :class:`CheckContext` and the results of the stages before
 it and returns its own result. The report (``report.html``, ``report.json`` and the PNG plots)
 is written into ``out_dir/check/`` atomically: the whole folder appears at once or not at all.
 Heavy layers (matplotlib, trimesh) are imported inside the stages that use them.
@@ -37,13 +40,14 @@ TOLERANCE_RULE = ("by default the largest distance of the exact conjugate points
                   "the sweep's resolution; [check] allowed_penetration (um) sets another "
                   "(negative: a clearance demanded)")
 
-VERDICT_RULE = ("The set meshes when no FS tooth, placed by the exact kinematics at every WG "
-                "angle of the 2D sweep, penetrates the CS deeper than the tolerance: "
-                + TOLERANCE_RULE + ". "
-                "The 3D check, when run, confirms the 2D sweep or reports where it disagrees. "
-                "The coning sections get a verdict of their own, which sets the exit status "
-                "only with [check] coning_in_verdict = true (or --coning-verdict). Exit status "
-                "0: meshes; 3: interferes.")
+VERDICT_RULE = ("The set meshes when no FS tooth penetrates the CS deeper than the tolerance "
+                "in any section of the face width, at any WG angle: " + TOLERANCE_RULE + ". "
+                "Each section (front, middle and rear by default, under the coning model of "
+                "the FS; [check] coning = false: the nominal section only) is judged by the "
+                "exact 2D engine and by the mesh check of the built parts (the B-rep of the "
+                "STEP files, or the STEP files given); where the two differ by more than the "
+                "mesh check's band, the deeper one counts. Exit status 0: meshes; "
+                "3: interferes.")
 
 
 @dataclass
@@ -57,6 +61,7 @@ class CheckContext:
     kinematics: object
     say: Callable[[str], None]
     contact: object = None        # gearcad.engineering.contact.ContactQuantities, if had
+    parts_job: object = None      # the mesh check of the built parts, running beside (parts_job)
     results: dict = field(default_factory=dict)
     timings: dict = field(default_factory=dict)
 
@@ -161,19 +166,25 @@ def stage_coning(ctx: CheckContext) -> list:
                         s.backlash_teeth, nominal=(ctx.engine, main.sweep) if main else None)
 
 
-def stage_interference_3d(ctx: CheckContext) -> dict | None:
+def stage_parts(ctx: CheckContext) -> dict | None:
+    """The mesh check of the built parts (:mod:`gearcad.checks.parts_job`): the job started
+    beside the 2D stages, or one run now. ``{"check": PartsCheck, "frames": ..., ...}``."""
     s = ctx.settings
     if not s.run_3d:
         return None
-    from gearcad.checks.interference_3d import check_3d
+    from gearcad.checks import parts_job
 
-    ctx.say(f"  check: 3D mesh check, {s.angles_3d} WG angles, chord "
-            f"{s.tessellation * 1e3:g} um ...")
-    m3 = check_3d(ctx.engine, angles=s.angles_3d, tol=s.tessellation, progress=ctx.say)
-    ctx.say(f"  check: 3D: {m3['pairs']} placements, {m3['collisions_3d']} collisions vs "
-            f"{m3['interferences_2d']} 2D interferences, {len(m3['disagreements'])} "
-            f"disagreements ({m3['unexplained']} unexplained)")
-    return m3
+    job = ctx.parts_job
+    if job is None:
+        job = parts_job.start(s, parallel=False)
+        job.send_analysis(ctx.analysis)
+    ctx.say(f"  check: mesh check of the built parts, "
+            f"{s.sections if s.coning else 1} section(s) x {s.angles_3d} WG angles, "
+            f"deflection {s.tessellation * 1e3:g} um ...")
+    out = job.result(ctx.say)
+    pc = out["check"]
+    ctx.say(f"  check: mesh check: {pc.sentence()} ({out['seconds']['total']:.1f} s)")
+    return out
 
 
 #: the check stages in the order they run; each result is stored under its name
@@ -182,7 +193,7 @@ STAGES: tuple[tuple[str, Callable[[CheckContext], object]], ...] = (
     ("backlash", stage_backlash),
     ("trajectories", stage_trajectories),
     ("coning", stage_coning),
-    ("mesh_3d", stage_interference_3d),
+    ("parts", stage_parts),
 )
 
 
@@ -191,12 +202,13 @@ STAGES: tuple[tuple[str, Callable[[CheckContext], object]], ...] = (
 
 
 def coning_verdict(ctx: CheckContext) -> dict:
-    """The coning sections' own verdict: each section's worst penetration against the same
-    tolerance as the design section."""
+    """The 2D coning sections on their own: each section's worst penetration against the same
+    tolerance as the design section (they enter the set's verdict through
+    :func:`face_width`)."""
     r: SweepResult = ctx.results["sweep_2d"]
     secs = ctx.results.get("coning") or []
     if not secs:
-        return {"verdict": "not run", "text": "coning sections not run", "in_verdict": False}
+        return {"verdict": "not run", "text": "coning sections not run"}
     worst = min(secs, key=lambda c: c["min_clearance"])
     bad = -worst["min_clearance"] > r.tolerance
     where = where_text(ctx.design, worst["worst_tooth"], worst["worst_theta"],
@@ -207,26 +219,103 @@ def coning_verdict(ctx: CheckContext) -> dict:
             f"coning sections mesh: worst penetration {worst['max_penetration'] * 1e3:.3f} um "
             f"({worst['section']} section) within {r.tolerance_text}")
     return {"verdict": INTERFERES if bad else MESHES, "text": text,
-            "in_verdict": bool(ctx.settings.coning_in_verdict),
             "max_penetration": worst["max_penetration"], "section": worst["section"]}
 
 
-def mesh_3d_status(ctx: CheckContext) -> str:
-    m3 = ctx.results.get("mesh_3d")
-    if m3 is None:
+def _mesh_rows(pc) -> list[dict]:
+    """Per section of the mesh check: its smallest clearance and where."""
+    out = []
+    for k, name in enumerate(pc.sections):
+        b = np.minimum(pc.right[k], pc.left[k])
+        i, j = np.unravel_index(int(np.argmin(b)), b.shape)
+        out.append({"section": name, "z": float(pc.z[k]), "factor": float(pc.factors[k]),
+                    "clearance": float(b[i, j]),
+                    "where": {"tooth": int(pc.teeth[i]), "theta": float(pc.theta[j]),
+                              "phi": float(pc.phi[i, j]),
+                              "flank": "right" if pc.right[k, i, j] <= pc.left[k, i, j]
+                              else "left"}})
+    return out
+
+
+def face_width(ctx: CheckContext) -> list[dict]:
+    """The sections of the face width that enter the verdict, front to rear: per section the
+    2D engine's smallest clearance (the nominal sweep, or the coning stage's section) and the
+    mesh check's, and the one that counts: the 2D engine's where the two agree within the
+    mesh check's band, else the deeper one (``disagrees``)."""
+    r: SweepResult = ctx.results["sweep_2d"]
+    sw, k = r.sweep, r.worst_index
+    rows: dict[str, dict] = {}
+    secs = ctx.results.get("coning") or []
+    if secs:
+        for c in secs:
+            rows[c["section"]] = {"section": c["section"], "factor": c["factor"], "z": None,
+                                  "clearance_2d": c["min_clearance"],
+                                  "where_2d": {"tooth": c["worst_tooth"],
+                                               "theta": c["worst_theta"],
+                                               "phi": c["worst_phi"],
+                                               "flank": c.get("worst_flank", "right")}}
+    else:
+        rows["middle"] = {"section": "middle", "factor": 1.0, "z": None,
+                          "clearance_2d": float(sw.both.min()),
+                          "where_2d": {"tooth": int(sw.teeth[k[0]]),
+                                       "theta": float(sw.theta[k[1]]),
+                                       "phi": float(sw.phi[k]), "flank": r.worst_flank}}
+    parts = ctx.results.get("parts")
+    band = None
+    order = list(rows)
+    if parts is not None:
+        pc = parts["check"]
+        band = float(pc.band)
+        order = []
+        for m in _mesh_rows(pc):
+            row = rows.setdefault(m["section"], {"section": m["section"], "clearance_2d": None,
+                                                 "where_2d": None})
+            row.update(z=m["z"], factor=m["factor"], clearance_mesh=m["clearance"],
+                       where_mesh=m["where"])
+            order.append(m["section"])
+        order += [n for n in rows if n not in order]
+    out = []
+    for name in order:
+        row = rows[name]
+        c2, cm = row.get("clearance_2d"), row.get("clearance_mesh")
+        row.setdefault("clearance_mesh", None)
+        row.setdefault("where_mesh", None)
+        row["band"] = band
+        row["disagrees"] = bool(c2 is not None and cm is not None
+                                and abs(c2 - cm) > band + RESOLUTION)
+        if cm is None or (c2 is not None and (not row["disagrees"] or c2 <= cm)):
+            row.update(clearance=c2, where=row["where_2d"], source="2D engine")
+        else:
+            row.update(clearance=cm, where=row["where_mesh"], source="mesh check")
+        out.append(row)
+    return out
+
+
+def parts_status(ctx: CheckContext, rows: list[dict]) -> str:
+    """The mesh check of the built parts in words: not run, agrees, or where it differs."""
+    parts = ctx.results.get("parts")
+    if parts is None:
         return "not run"
-    n = int(m3.get("unexplained", 0))
-    if n == 0:
-        return "confirmed: the 3D check agrees with the 2D sweep"
-    return f"disagrees: {n} placements where the 3D check and the 2D sweep disagree unexplained"
+    pc = parts["check"]
+    src = pc.sources
+    given = [f"{k.replace('_', ' ')} from {v}" for k, v in src.items() if v != "built"]
+    head = f"{pc.sentence()}" + (f"; {', '.join(given)}" if given else "")
+    bad = [r for r in rows if r["disagrees"]]
+    if not bad:
+        return f"agrees with the 2D engine within its band: {head}"
+    return ("differs from the 2D engine beyond its band in the "
+            + ", ".join(f"{r['section']} section (2D {r['clearance_2d'] * 1e3:+.3f} um, mesh "
+                        f"{r['clearance_mesh'] * 1e3:+.3f} um)" for r in bad)
+            + f", band {pc.band * 1e3:.3f} um, the deeper counts: {head}")
 
 
 def summary_section(ctx: CheckContext) -> dict:
     r: SweepResult = ctx.results["sweep_2d"]
     sw, both, k = r.sweep, r.sweep.both, r.worst_index
-    worst = {"tooth": int(sw.teeth[k[0]]), "theta": float(sw.theta[k[1]]),
-             "phi": float(sw.phi[k]), "flank": r.worst_flank}
-    where = where_text(ctx.design, worst["tooth"], worst["theta"], worst["phi"], worst["flank"])
+    nominal = {"tooth": int(sw.teeth[k[0]]), "theta": float(sw.theta[k[1]]),
+               "phi": float(sw.phi[k]), "flank": r.worst_flank}
+    where = where_text(ctx.design, nominal["tooth"], nominal["theta"], nominal["phi"],
+                       nominal["flank"])
     if r.verdict == MESHES:
         design_text = (f"meshes: smallest clearance {both.min() * 1e3:+.3f} um at {where}, "
                        f"within {r.tolerance_text}")
@@ -237,26 +326,59 @@ def summary_section(ctx: CheckContext) -> dict:
         design_text = (f"interferes: smallest clearance {both.min() * 1e3:+.3f} um at {where}, "
                        f"short of {r.tolerance_text}")
     cv = coning_verdict(ctx)
-    verdict = r.verdict
-    text = "The set " + design_text + "."
-    if cv["in_verdict"] and cv["verdict"] == INTERFERES:
-        verdict = INTERFERES
-        text = ("The set " + design_text + "; " + cv["text"] + ".")
+    rows = face_width(ctx)
+    status = parts_status(ctx, rows)
+    worst_row = min(rows, key=lambda x: x["clearance"])
+    w = worst_row["where"]
+    c_min = float(worst_row["clearance"])
+    pen = max(0.0, -c_min)
+    verdict = MESHES if -c_min <= r.tolerance else INTERFERES
+    coning = bool(ctx.settings.coning)
+    section = worst_row["section"]
+    at = (f"the {section} section" + (f" (z = {worst_row['z']:.3g} mm from the front, w0 x "
+                                      f"{worst_row['factor']:.4f})"
+                                      if coning and worst_row.get("z") is not None else
+                                      f" (w0 x {worst_row['factor']:.4f})" if coning else "")
+          + " at " + where_text(ctx.design, w["tooth"], w["theta"], w["phi"], w["flank"]))
+    by = ("by the mesh check of the built parts" + (
+        f" (the 2D engine finds {worst_row['clearance_2d'] * 1e3:+.3f} um there: they differ "
+        f"beyond the band)" if worst_row.get("clearance_2d") is not None else "")
+          if worst_row["source"] == "mesh check" else
+          "by the 2D engine" + (" (the mesh check of the built parts agrees within its band)"
+                                if worst_row.get("clearance_mesh") is not None else ""))
+    scope = ("checked over the whole face width (" + ", ".join(x["section"] for x in rows)
+             + " sections)" if coning else
+             "checked in the nominal section only ([check] coning = false: the coning along "
+             "the face width is not checked)")
+    if verdict == MESHES:
+        text = (f"The set, {scope}, meshes: smallest clearance {c_min * 1e3:+.3f} um in {at}, "
+                f"{by}, within {r.tolerance_text}.")
+    elif pen > 0 and r.tolerance >= 0:
+        text = (f"The set, {scope}, interferes: {pen * 1e3:.3f} um deep in {at}, {by}, beyond "
+                f"{r.tolerance_text}.")
+    else:
+        text = (f"The set, {scope}, interferes: smallest clearance {c_min * 1e3:+.3f} um in "
+                f"{at}, {by}, short of {r.tolerance_text}.")
+    if ctx.results.get("parts") is None and ctx.settings.run_3d is False:
+        text = text[:-1] + " (the built parts were not checked: 2D engine only)."
+    parts = ctx.results.get("parts")
     return {
         "verdict": verdict, "verdict_text": text, "rule": VERDICT_RULE,
         "design_verdict": r.verdict, "design_verdict_text": design_text,
         "coning_verdict": cv["verdict"], "coning_verdict_text": cv["text"],
-        "coning_in_verdict": cv["in_verdict"],
-        "mesh_3d": mesh_3d_status(ctx),
-        "basis": "2D sweep" + (", confirmed by the 3D check"
-                               if mesh_3d_status(ctx).startswith("confirmed") else
-                               "" if ctx.results.get("mesh_3d") is None else
-                               "; the 3D check disagrees (see mesh_3d)"),
-        "min_clearance": float(both.min()), "max_penetration": r.max_penetration,
+        "face_width_in_verdict": coning,
+        "face_width": rows,
+        "parts_check": status,
+        "band": None if parts is None else float(parts["check"].band),
+        "basis": ("the 2D engine and the mesh check of the built parts" if parts is not None
+                  else "the 2D engine"),
+        "min_clearance": c_min, "max_penetration": pen,
+        "design_min_clearance": float(both.min()),
         "penetration_tolerance": r.tolerance,
         "penetration_tolerance_why": (r.tolerance_text if ctx.settings.allowed_penetration
                                       is not None else TOLERANCE_RULE.split(";")[0]),
-        "worst": worst,
+        "worst": {**w, "section": section, "source": worst_row["source"]},
+        "design_worst": nominal,
         "interfering_pairs": int((sw.right < 0).sum() + (sw.left < 0).sum()),
         "interfering_pairs_beyond_tolerance": int((sw.right < -r.tolerance).sum()
                                                   + (sw.left < -r.tolerance).sum()),
@@ -304,14 +426,16 @@ def design_warnings(analysis, contact_warnings=()) -> list[str]:
 
 
 def cautions(summary: dict, warnings: list[str]) -> list[str]:
-    """What a reader should heed beside a verdict that meshes: a coning section that
-    interferes outside the verdict, a 3D check that disagrees, and every warning. The report
-    page shows them in the verdict box (amber where the set meshes)."""
+    """What a reader should heed beside the verdict: the nominal section judged alone
+    (``[check] coning = false``), a mesh check that differs from the 2D engine beyond its
+    band, and every warning. The report page shows them in the verdict box (amber where the
+    set meshes)."""
     out = []
-    if summary["coning_verdict"] == INTERFERES and not summary["coning_in_verdict"]:
-        out.append(summary["coning_verdict_text"] + " (not in the verdict)")
-    if summary["mesh_3d"].startswith("disagrees"):
-        out.append("the 3D check " + summary["mesh_3d"])
+    if not summary.get("face_width_in_verdict", True):
+        out.append("the nominal section only: the coning of the face width is not checked "
+                   "([check] coning = false)")
+    if str(summary.get("parts_check", "")).startswith("differs"):
+        out.append("the mesh check of the built parts " + summary["parts_check"])
     return out + list(warnings)
 
 
@@ -331,8 +455,10 @@ def report_dict(ctx: CheckContext) -> dict:
         "name": d.name, "cs_principle": s.cs_principle, "fs_motion": "exact",
         "units": {"length": "mm", "angle": "rad"},
         "settings": {"angles": s.angles, "teeth": int(d.z1), "contact_tol": s.contact_tol,
-                     "tessellation": s.tessellation,
+                     "tessellation": s.tessellation if s.run_3d else None,
                      "angles_3d": s.angles_3d if s.run_3d else None,
+                     "sections": (s.sections if s.coning else 1) if s.run_3d else None,
+                     "coning": s.coning,
                      "allowed_penetration": s.allowed_penetration},
         "definitions": dict(DEFINITIONS),
         "summary": summary,
@@ -354,15 +480,25 @@ def report_dict(ctx: CheckContext) -> dict:
     }
     if contact is not None:
         report["contact"] = contact
-    m3 = res.get("mesh_3d")
-    if m3 is not None:
-        report["mesh_3d"] = {k: v for k, v in m3.items()
-                             if k not in ("tooth", "theta", "phi", "clearance_2d",
-                                          "clearance_3d", "fcl_contact_depth", "collide_3d")}
-        report["mesh_3d"]["fcl_contact_depth_note"] = (
-            "fcl's mesh-mesh penetration_depth is local to one triangle pair (fcl #491, #574); "
-            "the depth reported is the deepest FS vertex inside the CS mesh")
+    parts = res.get("parts")
+    if parts is not None:
+        pc = parts["check"]
+        report["parts_check"] = {
+            "sections": list(pc.sections), "z": list(pc.z), "factors": list(pc.factors),
+            "coning": pc.coning, "band": pc.band, "deflection": dict(pc.deflection),
+            "sources": dict(pc.sources), "sentence": pc.sentence(),
+            "min_clearance": list(pc.min_clearance), "per_section": pc.section_summary(),
+            "angles": int(len(pc.theta)), "teeth": int(len(pc.teeth)),
+            "time_s": pc.time_s, "timings_s": {**pc.timings, **parts["seconds"]}}
     return report
+
+
+def plot_sections(rows: list[dict], tolerance: float, band, path, title: str):
+    """The smallest clearance per section along the face width: the 2D engine and the mesh
+    check of the built parts side by side, the tolerance and the band."""
+    from gearcad.pictures.mesh_animation import plot_sections as _plot
+
+    return _plot(rows, tolerance, band, path, title)
 
 
 def write_report(ctx: CheckContext, report: dict, out_dir,
@@ -402,6 +538,17 @@ def write_report(ctx: CheckContext, report: dict, out_dir,
                 res["trajectories"], outline, a.roots.xy, a.contact, tmp / "trajectories.png",
                 rep.trajectory_title(name, res["trajectories"], d.lobes)),
         }
+        rows = report["summary"]["face_width"]
+        figs["sections"] = plot_sections(rows, r.tolerance, report["summary"].get("band"),
+                                         tmp / "sections.png",
+                                         f"Smallest clearance along the face width: {name}")
+        parts = res.get("parts")
+        if parts is not None and parts.get("frames") is not None:
+            from gearcad.pictures.mesh_animation import write_animation
+
+            figs["animation"] = write_animation(
+                parts["frames"], parts["check"], tmp / "mesh_animation.gif",
+                f"Teeth in mesh over one lobe, built parts: {name}")
         contact = report.get("contact")
         report["figures"] = {k: p.name for k, p in figs.items()}
         ctx.timings["report"] = time.perf_counter() - t
@@ -414,7 +561,7 @@ def write_report(ctx: CheckContext, report: dict, out_dir,
     report["paths"] = {"dir": str(target), "html": str(target / "report.html"),
                        "json": str(target / "report.json"),
                        **{k: str(target / v) for k, v in report["figures"].items()}}
-    ctx.say(f"  wrote {target / 'report.html'}, report.json and {len(figs)} plots")
+    ctx.say(f"  wrote {target / 'report.html'}, report.json and {len(figs)} pictures")
     return target
 
 
@@ -457,35 +604,60 @@ def check_all(design: Design, out_dir, angles: int | None = None, cs_principle: 
               tessellation: float | None = None, angles_3d: int | None = None,
               contact_tol: float | None = None, backlash_teeth: int | None = None,
               coning=None, cup_length: float | None = None, samples: int = 1001,
-              coning_in_verdict: bool | None = None,
-              settings: CheckSettings | None = None) -> dict:
+              sections: int | None = None, settings: CheckSettings | None = None,
+              built: dict | None = None, fs_step=None, cs_step=None) -> dict:
     """All meshing checks of ``design`` into ``out_dir/check/``; returns the report dict
     (``report["paths"]`` lists the files written). ``coning``: None (template or the linear
-    cup model), False (skip) or three w0 factors (front, middle, rear).
-    ``coning_in_verdict``: the coning sections set the verdict too (None: the template's
-    ``[check] coning_in_verdict``, else false). ``settings``: already resolved settings
-    (:func:`gearcad.checks.settings.resolve_settings`; the keywords before are then unused)."""
+    cup model), False (the nominal section only) or three w0 factors (front, middle, rear).
+    ``settings``: already resolved settings (:func:`gearcad.checks.settings.resolve_settings`;
+    the keywords before are then unused). ``built``, ``fs_step``, ``cs_step``: where the mesh
+    check takes its parts from (:mod:`gearcad.checks.parts_job`; default: built anew)."""
     t0 = time.perf_counter()
     if settings is None:
         settings = resolve_settings(design, cs_principle, run_3d, samples, coning,
                                     angles=angles, angles_3d=angles_3d,
                                     tessellation=tessellation, contact_tol=contact_tol,
                                     backlash_teeth=backlash_teeth, cup_length=cup_length,
-                                    coning_in_verdict=coning_in_verdict)
-    ctx, report = evaluate(design, settings, analysis, progress)
+                                    sections=sections)
+    ctx, report = evaluate(design, settings, analysis, progress, built=built,
+                           fs_step=fs_step, cs_step=cs_step)
     write_report(ctx, report, out_dir)
     report["timings_s"]["total"] = time.perf_counter() - t0
     return report
 
 
+def start_parts_job(settings: CheckSettings, built: dict | None = None, fs_step=None,
+                    cs_step=None, parallel: bool = True):
+    """The mesh check of the built parts, started now beside what follows (None where the
+    settings skip it): :func:`gearcad.checks.parts_job.start`."""
+    if not settings.run_3d:
+        return None
+    from gearcad.checks import parts_job
+
+    return parts_job.start(settings, built, fs_step, cs_step, parallel=parallel)
+
+
 def evaluate(design: Design, settings: CheckSettings, analysis=None,
              progress: Callable[[str], None] | None = print,
-             contact=None) -> tuple[CheckContext, dict]:
+             contact=None, *, parts_job=None, built: dict | None = None, fs_step=None,
+             cs_step=None) -> tuple[CheckContext, dict]:
     """Run every stage; returns the context and the report as data (nothing written yet:
     :func:`write_report` writes it). ``contact``: the contact quantities of ``analysis``
-    where they are already had."""
+    where they are already had. ``parts_job``: the mesh check already started
+    (:func:`start_parts_job`, its analysis not yet sent); else one is started here, before
+    the analysis, with the parts from ``built``, ``fs_step`` and ``cs_step``."""
     t0 = time.perf_counter()
-    ctx = run_stages(prepare(design, settings, analysis, progress, contact))
+    own = parts_job is None
+    job = start_parts_job(settings, built, fs_step, cs_step) if own else parts_job
+    try:
+        ctx = prepare(design, settings, analysis, progress, contact)
+        if job is not None:
+            job.send_analysis(ctx.analysis)
+            ctx.parts_job = job
+        run_stages(ctx)
+    finally:
+        if own and job is not None:
+            job.close()
     report = report_dict(ctx)
     ctx.timings["total"] = time.perf_counter() - t0
     report["timings_s"] = dict(ctx.timings)
@@ -493,14 +665,18 @@ def evaluate(design: Design, settings: CheckSettings, analysis=None,
 
 
 def verdict_lines(report: dict) -> list[str]:
-    """What the console shows at the end of a check: every warning, the coning verdict, the
-    3D status and, last, the verdict with its depth and where."""
+    """What the console shows at the end of a check: every warning, the smallest clearance of
+    each section of the face width (2D engine and mesh check), the mesh check's status and,
+    last, the verdict with its depth and where."""
     s = report["summary"]
     out = [f"  warning: {w}" for w in report.get("warnings", [])]
-    out.append(f"  coning: {s['coning_verdict_text']}"
-               + (" (enters the verdict)" if s["coning_in_verdict"] else
-                  " (not in the verdict)" if s["coning_verdict"] != "not run" else ""))
-    out.append(f"  3D check: {s['mesh_3d']}")
+    for row in s.get("face_width", []):
+        c2, cm = row.get("clearance_2d"), row.get("clearance_mesh")
+        out.append(f"  section {row['section']}: 2D "
+                   + ("-" if c2 is None else f"{c2 * 1e3:+.3f} um") + ", mesh check "
+                   + ("-" if cm is None else f"{cm * 1e3:+.3f} um")
+                   + (" (differ beyond the band)" if row.get("disagrees") else ""))
+    out.append(f"  mesh check of the built parts: {s.get('parts_check', 'not run')}")
     out.append(("VERDICT: interferes. " if s["verdict"] == INTERFERES else
                 "VERDICT: meshes. ") + s["verdict_text"])
     return out

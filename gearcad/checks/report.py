@@ -356,6 +356,8 @@ def verdict_box(s: dict) -> tuple[str, str, str, list[str]]:
             why.append(str(s.get("coning_verdict_text") or "a coning section interferes"))
         if "disagree" in str(s.get("mesh_3d", "")):
             why.append("the 3D check " + str(s["mesh_3d"]))
+        if str(s.get("parts_check", "")).startswith("differs"):
+            why.append("the mesh check of the built parts " + str(s["parts_check"]))
     why = [micro(w if isinstance(w, str) else w.get("text", w)) for w in why]
     if cls == "ok" and why:
         cls = "warn"
@@ -369,8 +371,9 @@ def _verdict(s: dict) -> tuple[str, str, str]:
     v = str(s.get("verdict", ""))
     ok = v == "meshes"
     cls = "ok" if ok else "bad"
-    if ok and (s.get("coning_verdict") == "interferes"
-               or "disagree" in str(s.get("mesh_3d", ""))):
+    if ok and ((s.get("coning_verdict") == "interferes" and not s.get("face_width"))
+               or "disagree" in str(s.get("mesh_3d", ""))
+               or str(s.get("parts_check", "")).startswith("differs")):
         cls = "warn"
     rule = str(s.get("rule", "") or "")
     text = str(s.get("verdict_text") or v)
@@ -394,15 +397,17 @@ def _verdict(s: dict) -> tuple[str, str, str]:
 
 
 def verdict_lines(s: dict) -> list[str]:
-    """The parts of the verdict, each one line: the design at w0, the coning sections, 3D."""
+    """The parts of the verdict, each one line: the design at w0, the coning sections (2D),
+    the mesh check of the built parts."""
     out = []
     head = str(s.get("verdict_text", "")).lower()
     if s.get("design_verdict_text") and str(s["design_verdict_text"]).lower() not in head:
-        out.append(f"Design at w0 (2D, exact): {s['design_verdict_text']}")
-    if s.get("coning_verdict_text"):
-        where = "in the verdict" if s.get("coning_in_verdict") else "not in the verdict"
-        out.append(f"Coning sections ({where}): {s['coning_verdict_text']}")
-    if s.get("mesh_3d"):
+        out.append(f"Nominal section (2D engine, exact): {s['design_verdict_text']}")
+    if s.get("coning_verdict_text") and s.get("coning_verdict") != "not run":
+        out.append(f"Coning sections (2D engine): {s['coning_verdict_text']}")
+    if s.get("parts_check"):
+        out.append(f"Mesh check of the built parts: {s['parts_check']}")
+    elif s.get("mesh_3d"):
         out.append(f"3D confirmation: {s['mesh_3d']}")
     return [micro(x) for x in out]
 
@@ -565,8 +570,9 @@ def _figure_sections(figures: dict[str, Path], captions: dict | None) -> list[st
     for key, p in figures.items():
         data = base64.b64encode(Path(p).read_bytes()).decode("ascii")
         fname = Path(p).name
+        mime = "image/gif" if fname.lower().endswith(".gif") else "image/png"
         parts.append(f"<figure id='{html.escape(key)}'><img alt='{html.escape(fname)}' "
-                     f"src='data:image/png;base64,{data}'><figcaption>{html.escape(fname)}: "
+                     f"src='data:{mime};base64,{data}'><figcaption>{html.escape(fname)}: "
                      f"{html.escape(captions.get(key, FIGURE_TITLES.get(key, key)))}"
                      f"</figcaption></figure>")
     return parts
@@ -609,6 +615,35 @@ def _detail_sections(report: dict) -> list[str]:
                           _fmt(c["min_clearance"], UM), _fmt(c["max_penetration"], UM),
                           c["interfering_pairs"], c["worst_tooth"]] for c in report["coning"]])
         parts.append(_details(head, inner))
+    rows = s.get("face_width")
+    if rows:
+        inner = ""
+        if s.get("parts_check"):
+            inner += f"<p>{html.escape(micro(s['parts_check']))}</p>"
+        pc = report.get("parts_check") or {}
+        if pc:
+            src = ", ".join(f"{k.replace('_', ' ')}: {v}" for k, v in pc["sources"].items())
+            inner += (f"<p>Parts: {html.escape(src)}. Band {pc['band'] * UM:.3f} {MU} "
+                      f"(deflection FS {pc['deflection']['flexspline'] * UM:.3f} {MU}, CS "
+                      f"{pc['deflection']['circular_spline'] * UM:.3f} {MU}); "
+                      f"{pc['angles']} WG angles; {pc['time_s']:.1f} s.</p>")
+        fmt = lambda v: "&ndash;" if v is None else _fmt(v, UM)  # noqa: E731
+
+        def where(w):
+            if not w:
+                return "&ndash;"
+            return (f"tooth {w['tooth']}, {w['flank']}, "
+                    f"{math.degrees(w['theta']):.2f}&deg;")
+
+        inner += _table(["section", "z [mm]", "w0 factor", f"2D engine [{MU}]", "where (2D)",
+                         f"mesh check [{MU}]", "where (mesh)", "counts", "differ beyond band"],
+                        [[r["section"], "&ndash;" if r.get("z") is None else _fmt(r["z"], 1.0, 3),
+                          _fmt(r["factor"], 1.0, 4), fmt(r.get("clearance_2d")),
+                          where(r.get("where_2d")), fmt(r.get("clearance_mesh")),
+                          where(r.get("where_mesh")), html.escape(r["source"]),
+                          "yes" if r.get("disagrees") else "no"] for r in rows])
+        parts.append(_details("The face width: smallest clearance per section (2D engine and "
+                              "mesh check of the built parts)", inner))
     m3 = report.get("mesh_3d")
     if m3:
         st = s.get("mesh_3d")
@@ -627,4 +662,9 @@ FIGURE_TITLES = {
     "trajectories": "paths of the tip corners and the tooth origin in the CS frame, with the "
                     "conjugate points",
     "contact": "teeth in contact against the WG angle",
+    "sections": "smallest clearance per section along the face width: the 2D engine and the "
+                "mesh check of the built parts (with its band), and the tolerance",
+    "animation": "the teeth in mesh over one lobe of the WG turn, drawn from the deformed "
+                 "section polylines of the built parts in the section with the smallest "
+                 "clearance (tooth 0 red where it penetrates; right: magnified)",
 }

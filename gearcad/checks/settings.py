@@ -26,9 +26,11 @@ class CheckSettings:
     coning_factors: tuple[float, float, float] | None
     cup_length: float | None
     cs_principle: str = "exact"
+    #: the mesh check of the built parts (``[check] parts_check``; ``--no-3d`` turns it off)
     run_3d: bool = True
     samples: int = 1001
-    coning_in_verdict: bool = False
+    #: axial sections of the mesh check (with ``coning`` false: the nominal section only)
+    sections: int = 3
     #: mm: the penetration the verdict allows, from ``[check] allowed_penetration`` (um);
     #: None: the CS flank's deviation as built (:func:`gearcad.checks.pipeline.penetration_tolerance`)
     allowed_penetration: float | None = None
@@ -64,11 +66,13 @@ def resolve_settings(design: Design, cs_principle: str = "exact", run_3d: bool =
         opt["coning"] = False
     if opt["angles"] < 3:
         raise DesignError(f"{names['angles']} = {opt['angles']}: must be >= 3")
+    if opt["sections"] < 1 or opt["sections"] > 101:
+        raise DesignError(f"{names['sections']} = {opt['sections']}: must lie in [1, 101]")
     if opt["angles_3d"] < 1:
         raise DesignError(f"{names['angles_3d']} = {opt['angles_3d']}: must be >= 1")
-    if not opt["tessellation"] > 0 or opt["tessellation"] > 0.01:
+    if not opt["tessellation"] > 0 or opt["tessellation"] > 1e-3:
         raise DesignError(f"{names['tessellation']} = {opt['tessellation']}: must lie in "
-                          f"(0, 0.01] mm")
+                          f"(0, 0.001] mm")
     if not opt["contact_tol"] > 0:
         raise DesignError(f"{names['contact_tol']} = {opt['contact_tol']}: must be > 0 mm")
     most = backlash_teeth_limit(design)
@@ -91,6 +95,7 @@ def resolve_settings(design: Design, cs_principle: str = "exact", run_3d: bool =
                          tessellation=opt["tessellation"], contact_tol=opt["contact_tol"],
                          backlash_teeth=opt["backlash_teeth"], coning=bool(opt["coning"]),
                          coning_factors=f, cup_length=opt["cup_length"],
-                         cs_principle=cs_principle, run_3d=run_3d, samples=samples,
-                         coning_in_verdict=bool(opt["coning_in_verdict"]),
+                         cs_principle=cs_principle,
+                         run_3d=bool(run_3d and opt["parts_check"]), samples=samples,
+                         sections=int(opt["sections"]),
                          allowed_penetration=None if allowed is None else float(allowed) * 1e-3)

@@ -27,7 +27,8 @@ TAGS = ((DesignError, "INVALID_INPUT"), (SolveError, "SOLVE_FAILED"), (BuildErro
 COMMANDS = {
     "analyze": ("gearcad.cli.analyze", "conjugate analysis of one design: summary, JSON, plot"),
     "build": ("gearcad.cli.build", "solids of one design: STEP, STL, DXF and design.json"),
-    "check": ("gearcad.cli.check", "meshing checks: clearance map, backlash, coning, 3D, report"),
+    "check": ("gearcad.cli.check", "meshing checks: clearance map, backlash, coning, the mesh "
+                                   "check of the built parts, report"),
     "run": ("gearcad.cli.run", "the main job: analysis, solids and checks into <out>/<name>/"),
     "family": ("gearcad.cli.family", "a whole gear family from a family template, in parallel"),
     "sensitivity": ("gearcad.cli.sensitivity", "how the CS flank moves with the tooth tolerances"),
@@ -146,7 +147,8 @@ def add_pipeline_arguments(p: argparse.ArgumentParser, angles_default: int | Non
     p.add_argument("--angles", type=count(3, 100000), default=angles_default, metavar="N",
                    help="WG angles per lobe in the 2D sweep" + (
                        " (template [check] angles, else 181)" if angles_default is None else ""))
-    p.add_argument("--no-3d", action="store_true", help="skip the 3D trimesh/FCL check")
+    p.add_argument("--no-3d", action="store_true",
+                   help="skip the mesh check of the built parts (the 2D engine judges alone)")
     p.add_argument("--skip-build", action="store_true", help="no solids")
     p.add_argument("--skip-check", action="store_true", help="no meshing checks")
 

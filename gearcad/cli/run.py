@@ -7,7 +7,7 @@ checks of one design, into ``out/<name>/``:
     result.json                                (the verdict, its warnings and paths)
 
 Exit status 0 when the set meshes (or was not checked), 3 when it interferes beyond the
-penetration tolerance; the last line printed is the verdict with its depth and where.
+penetration tolerance in any section of the face width; the last line printed is the verdict with its depth and where.
 """
 
 from __future__ import annotations
@@ -29,9 +29,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_pipeline_arguments(p, angles_default=None)
     p.add_argument("--derive-offsets", action="store_true",
                    help="derive lf and Xf so that the profile is exactly G1")
-    p.add_argument("--coning-verdict", action="store_true", default=None,
-                   help="the coning sections set the verdict and exit status too (template "
-                        "[check] coning_in_verdict)")
     p.epilog = EXIT_NOTE
 
 
@@ -47,8 +44,7 @@ def run(args) -> int:
     with outputs.design_output(args.out, design.name) as out_dir:
         result = run_job(design, out_dir, args.principle, args.samples, formats, args.angles,
                          not args.no_3d, steps_from_args(args),
-                         progress=lambda m: print(m, flush=True),
-                         coning_in_verdict=getattr(args, "coning_verdict", None))
+                         progress=lambda m: print(m, flush=True))
         result["seconds"] = round(time.perf_counter() - t0, 2)
         outputs.write_json(out_dir / "result.json", result)
     print(f"done in {time.perf_counter() - t0:.1f} s: {out_dir}")

@@ -175,24 +175,34 @@ PART_SECTIONS: dict[str, dict[str, Key]] = {
 
 
 # meshing-check settings (the CLI flags override them)
-CHECK_DEFAULTS = {"angles": 181, "angles_3d": 37, "tessellation": 2e-5, "contact_tol": 1e-3,
+CHECK_DEFAULTS = {"angles": 181, "angles_3d": 37, "tessellation": 4e-5, "contact_tol": 1e-3,
                   "backlash_teeth": 10, "coning": True, "cup_length": None,
-                  "coning_in_verdict": False, "allowed_penetration": None}
+                  "allowed_penetration": None, "sections": 3, "parts_check": True}
 
 CHECK_SECTION: dict[str, Key] = {
     "angles": Key(int, required=False, default=None, check=between(3, 100000),
                   doc="WG angles over one lobe period in the 2D sweep (default 181)"),
     "angles_3d": Key(int, required=False, default=None, check=between(1, 10000),
-                     doc="WG angles of the 3D mesh check (default 37)"),
-    "tessellation": Key(float, required=False, default=None, check=positive,
-                        doc="chord sagitta of the 3D meshes, mm (default 2e-5)"),
+                     doc="WG angles of the mesh check of the built parts (default 37)"),
+    "tessellation": Key(float, required=False, default=None,
+                        check=lambda v: None if 0 < v <= 1e-3 else "must lie in (0, 0.001] mm",
+                        doc="chord deflection of the built parts' meshes where the teeth "
+                            "meet, mm (default 4e-5; the check's band follows from it)"),
+    "sections": Key(int, required=False, default=None, check=between(1, 101),
+                    doc="axial sections of the mesh check, front to rear over the face width "
+                        "(default 3: front, middle, rear)"),
+    "parts_check": Key(bool, required=False, default=None,
+                       doc="run the mesh check of the built parts (default true; --no-3d "
+                           "skips it)"),
     "contact_tol": Key(float, required=False, default=None, check=positive,
                        doc="a tooth counts as in contact at clearance <= this, mm "
                            "(default 1e-3)"),
     "backlash_teeth": Key(int, required=False, default=None, check=at_least(1),
                           doc="teeth from the major axis in the backlash table (10)"),
     "coning": Key(bool, required=False, default=None,
-                  doc="run the linear coning sections (default true)"),
+                  doc="judge the whole face width under the coning model: the 2D coning "
+                      "sections and the mesh check's sections enter the verdict (default "
+                      "true; false: the nominal section only, and the verdict says so)"),
     "coning_front": Key(float, required=False, default=None, check=positive,
                         doc="w0 factor at the front (open end) section"),
     "coning_middle": Key(float, required=False, default=None, check=positive,
@@ -201,8 +211,6 @@ CHECK_SECTION: dict[str, Key] = {
                        doc="w0 factor at the rear (diaphragm side) section"),
     "cup_length": Key(float, required=False, default=None, check=positive,
                       doc="diaphragm to the open end of the cup, mm (coning model)"),
-    "coning_in_verdict": Key(bool, required=False, default=None,
-                             doc="the coning sections set the exit status too (default false)"),
     "allowed_penetration": Key(float, required=False, default=None,
                                check=between(-100.0, 100.0),
                                doc="penetration the verdict allows, um (default: the CS flank "

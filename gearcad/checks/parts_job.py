@@ -1,0 +1,204 @@
+"""The mesh check of the built parts (:func:`gearcad.checks.parts_check.check_parts`) as a job
+that runs beside the 2D stages of the check.
+
+The job takes the flexspline and the circular spline from one of three places, per part: a
+STEP file given by the designer (read and checked by :mod:`gearcad.checks.parts_input`), a
+solid the caller already built (``built``: the API's :class:`gearcad.api.Parts`), or a fresh
+build by the solids layer (:func:`gearcad.solids.parts.build_parts`: the same construction, from
+the same analysis, as the B-rep written to ``flexspline.step`` and ``circular_spline.step``).
+
+Where the platform forks, the job runs in a forked process: started before the analysis, it
+loads the CAD kernel while the caller analyses, then builds (or reads) the two parts, runs the
+mesh check and draws the frames of the animation from the same section polylines, while the
+caller runs the 2D stages. The result comes back pickled (numpy arrays). Without a fork the job
+runs in the caller when its result is asked for.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import sys
+import time
+
+import numpy as np
+
+#: frames of the animation over one lobe period of the tooth pattern
+FRAMES = 36
+#: FS teeth drawn in the animation: tooth 0 and its neighbours
+ANIMATED_TEETH = (-1, 0, 1)
+
+
+def check_kwargs(settings) -> dict:
+    """The keywords of :func:`check_parts` from the check settings: with coning, the
+    ``sections`` axial sections under the coning model; without, the nominal section only."""
+    return dict(levels=settings.sections if settings.coning else 1,
+                angles=settings.angles_3d, coning=settings.coning,
+                factors=settings.coning_factors, cup_length=settings.cup_length,
+                deflection=settings.tessellation)
+
+
+def _solids(analysis, built, fs_step, cs_step, say):
+    from gearcad.checks.parts_input import parts_for_check
+
+    built = dict(built or {})
+    need = tuple(role for role, path in (("flexspline", fs_step), ("circular_spline", cs_step))
+                 if path is None and role not in built)
+    if need:
+        from gearcad.solids.dims import part_dims
+        from gearcad.solids.parts import build_parts
+
+        t = time.perf_counter()
+        built.update(build_parts(analysis, part_dims(analysis.design, analysis), None, need))
+        say(f"  check: built the {' and '.join(n.replace('_', ' ') for n in need)} for the "
+            f"mesh check, {time.perf_counter() - t:.2f} s")
+    return parts_for_check(analysis, built, fs_step, cs_step)
+
+
+def animation_frames(analysis, fs, cs, pc, frames: int = FRAMES) -> dict:
+    """The deformed section polylines of the teeth in mesh over one lobe period, per section
+    of the check ``pc``: the CS window (spaces -1 .. 1, in the frame of space 0) and FS teeth
+    :data:`ANIMATED_TEETH` placed by the section's deformation field (coning included), at
+    ``frames`` positions of tooth 0 from -half a lobe period to +half a lobe period."""
+    from gearcad.checks import part_sections as PS
+    from gearcad.checks.parts_check import FSField, part_sections
+    from gearcad.core.geometry2d import rotate
+    from gearcad.solids.dims import part_dims
+
+    d, prof = analysis.design, analysis.profile
+    dims = part_dims(d, analysis)
+    sec = part_sections(d, getattr(fs, "wrapped", fs), getattr(cs, "wrapped", cs),
+                        (dims.flexspline.r_root, dims.flexspline.r_tip),
+                        (analysis.cs.tip_radius, analysis.cs.root_radius), len(pc.z),
+                        max(pc.deflection.values()) if pc.deflection else PS.DEFLECTION)
+    period = 2 * math.pi / d.lobes
+    phi = np.linspace(-period / 2, period / 2, frames)
+    out = {"phi": phi, "sections": list(pc.sections), "z": list(pc.z),
+           "factors": list(pc.factors), "cs": [], "fs": []}
+    for s in range(len(sec.z)):
+        fld = FSField(d, prof, float(pc.factors[s]), sec.fs[s])
+        teeth = []
+        for k in ANIMATED_TEETH:
+            placed = fld.place(phi + 2 * math.pi * k / d.z1)          # (frames, n, 2)
+            # space k sits at 2 pi k / z2 in the CS frame (turned as the report's mesh plot)
+            x, y = rotate(placed[..., 0], placed[..., 1], 2 * math.pi * k / d.z2)
+            teeth.append(np.stack([x, y], -1).astype(np.float32))
+        out["fs"].append(teeth)
+        out["cs"].append(np.asarray(sec.cs[s], np.float32))
+    return out
+
+
+def run_job(analysis, settings, built=None, fs_step=None, cs_step=None, say=None,
+            animate: bool = True) -> dict:
+    """The job itself: ``{"check": PartsCheck, "frames": dict or None, "seconds": s}``."""
+    from gearcad.checks.parts_check import check_parts
+
+    say = say or (lambda *_: None)
+    t0 = time.perf_counter()
+    fs, cs, sources = _solids(analysis, built, fs_step, cs_step, say)
+    t1 = time.perf_counter()
+    pc = check_parts(analysis, fs, cs, sources=sources, **check_kwargs(settings))
+    t2 = time.perf_counter()
+    frames = animation_frames(analysis, fs, cs, pc) if animate else None
+    t3 = time.perf_counter()
+    return {"check": pc, "frames": frames,
+            "seconds": {"parts": t1 - t0, "mesh_check": t2 - t1, "frames": t3 - t2,
+                        "total": t3 - t0}}
+
+
+class _InCaller:
+    """No fork: the job runs in the caller when its result is asked for."""
+
+    def __init__(self, settings, built, fs_step, cs_step, animate):
+        self._args = (settings, built, fs_step, cs_step, animate)
+        self._analysis = None
+
+    def send_analysis(self, analysis):
+        self._analysis = analysis
+
+    def result(self, say=None) -> dict:
+        settings, built, fs_step, cs_step, animate = self._args
+        return run_job(self._analysis, settings, built, fs_step, cs_step, say, animate)
+
+    def close(self):
+        pass
+
+
+class PartsJob:
+    """The job in a forked process; :meth:`result` waits for it."""
+
+    def __init__(self, process, conn):
+        self._process = process
+        self._conn = conn
+
+    def send_analysis(self, analysis) -> None:
+        self._conn.send(analysis)
+
+    def result(self, say=None) -> dict:
+        from gearcad.core.errors import BuildError
+
+        try:
+            kind, lines, payload = self._conn.recv()
+        except (EOFError, OSError):
+            self._process.join()
+            raise BuildError(f"the mesh check of the built parts ended without a result "
+                             f"(exit code {self._process.exitcode})") from None
+        self._process.join()
+        for line in lines:
+            (say or (lambda *_: None))(line)
+        if kind == "error":
+            raise payload
+        return payload
+
+    def close(self) -> None:
+        if self._process.is_alive():
+            self._process.terminate()
+        self._process.join()
+        self._conn.close()
+
+
+def _child(conn, settings, built, fs_step, cs_step, animate):
+    import signal
+
+    from gearcad.core.errors import BuildError, DesignError, one_line
+
+    signal.signal(signal.SIGTERM, lambda *_: os._exit(143))
+    lines = []
+    try:
+        if built is None and (fs_step is None or cs_step is None):
+            from gearcad.solids.build import load_kernel
+
+            load_kernel()                          # while the caller analyses
+        analysis = conn.recv()
+        out = run_job(analysis, settings, built, fs_step, cs_step, lines.append, animate)
+        conn.send(("ok", lines, out))
+    except EOFError:
+        pass                                       # the caller ended before the analysis
+    except (DesignError, BuildError) as exc:
+        conn.send(("error", lines, exc))
+    except BaseException as exc:  # noqa: BLE001 - reported to the caller as one line
+        conn.send(("error", lines, BuildError(f"the mesh check of the built parts failed "
+                                              f"({one_line(exc)})")))
+    finally:
+        conn.close()
+
+
+def start(settings, built=None, fs_step=None, cs_step=None, animate: bool = True,
+          parallel: bool = True):
+    """Start the job; returns an object with ``send_analysis(a)`` (to be called once),
+    ``result(say)`` (waits; raises the job's one-line DesignError or BuildError) and
+    ``close()``."""
+    from gearcad.solids.build import can_fork
+
+    if not parallel or not can_fork():
+        return _InCaller(settings, built, fs_step, cs_step, animate)
+    ctx = multiprocessing.get_context("fork")
+    parent, child = ctx.Pipe(duplex=True)
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    # not a daemon, so that a daemon caller's own children may start it too; close() stops it
+    proc = ctx.Process(target=_child, args=(child, settings, built, fs_step, cs_step, animate))
+    proc.start()
+    child.close()
+    return PartsJob(proc, parent)
