@@ -13,7 +13,7 @@ pytest.importorskip("fcl")
 from designs import corner_designs, random_designs  # noqa: E402
 
 from gearcad.checks.clearance import ClearanceEngine  # noqa: E402
-from gearcad.checks.interference_3d import check_3d  # noqa: E402
+from gearcad.checks.interference_3d import DEFAULT_TOL, check_3d  # noqa: E402
 from gearcad.core.analysis import analyze  # noqa: E402
 from gearcad.core.kinematics import make_kinematics  # noqa: E402
 from gearcad.core.schema import CHECK_DEFAULTS  # noqa: E402
@@ -25,7 +25,7 @@ DESIGNS = corner_designs() + random_designs(4, seed=21)
 def test_2d_and_3d_agree(design):
     a = analyze(design, "exact", "envelope", 301)
     eng = ClearanceEngine(a.profile, a.cs, make_kinematics(design, "exact"))
-    r = check_3d(eng, angles=13, tol=CHECK_DEFAULTS["tessellation"])
+    r = check_3d(eng, angles=13, tol=DEFAULT_TOL)
     c2, c3, hit, band = r["clearance_2d"], r["clearance_3d"], r["collide_3d"], r["band"]
     assert r["pairs"] > 0
     assert r["unexplained"] == 0, r["agreement"]

@@ -48,7 +48,8 @@ def test_report_files(report):
     d = Path(report["paths"]["dir"])
     names = sorted(p.name for p in d.iterdir())
     assert names == ["backlash.png", "contact.png", "interference_map.png", "mesh.png",
-                     "report.html", "report.json", "trajectories.png"]
+                     "mesh_animation.gif", "report.html", "report.json", "sections.png",
+                     "trajectories.png"]
     data = json.loads((d / "report.json").read_text(),
                       parse_constant=lambda c: pytest.fail(f"non-JSON constant {c}"))
     assert len(data["map"]["clearance_right"]) == 160
@@ -56,8 +57,11 @@ def test_report_files(report):
     assert len(data["backlash"]) == 10
     assert [c["section"] for c in data["coning"]] == ["front", "middle", "rear"]
     s = data["summary"]
-    assert s["verdict"] == "meshes" and len(s["teeth_in_contact"]) == 7
-    assert data["mesh_3d"]["unexplained"] == 0
+    # the coning of the reference's face width makes the set interfere (front and rear)
+    assert s["verdict"] == "interferes" and len(s["teeth_in_contact"]) == 7
+    assert s["design_verdict"] == "meshes"
+    assert [r["section"] for r in s["face_width"]] == ["front", "middle", "rear"]
+    assert data["parts_check"]["band"] <= 1e-4 and "mesh_3d" not in data
 
 
 def test_html_opens_and_names_every_figure(report):
@@ -66,15 +70,17 @@ def test_html_opens_and_names_every_figure(report):
     p.feed((d / "report.html").read_text(encoding="utf-8"))
     p.close()
     assert report["name"] in p.title
-    pngs = {q.name for q in d.glob("*.png")}
+    pngs = {q.name for q in d.glob("*.png")} | {q.name for q in d.glob("*.gif")}
     embedded = set()
     for img, cap in zip(p.images, p.captions):
         src = img["src"]
-        assert src.startswith("data:image/png;base64,")
-        assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
+        gif = img["alt"].endswith(".gif")
+        assert src.startswith("data:image/gif;base64," if gif else "data:image/png;base64,")
+        magic = base64.b64decode(src.split(",", 1)[1])[:8]
+        assert magic[:6] == b"GIF89a" if gif else magic == b"\x89PNG\r\n\x1a\n"
         assert img["alt"] in pngs and cap.startswith(img["alt"])
         embedded.add(img["alt"])
-    assert len(p.images) == len(p.captions) == 5
+    assert len(p.images) == len(p.captions) == 7
     assert embedded == pngs
 
 

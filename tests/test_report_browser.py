@@ -28,7 +28,9 @@ window.addEventListener('load', function () {
            innerWidth: window.innerWidth,
            closedDetails: document.querySelectorAll('details:not([open])').length,
            verdict: (document.getElementById('verdict') || {}).textContent || '',
-           firstHeading: (document.querySelector('h2') || {}).textContent || ''};
+           firstHeading: (document.querySelector('h2') || {}).textContent || '',
+           figures: Array.prototype.map.call(document.querySelectorAll('figure'),
+                                             function (f) { return f.id; })};
   var pre = document.createElement('pre');
   pre.id = 'probe';
   pre.textContent = JSON.stringify(r);
@@ -75,7 +77,8 @@ def test_page_renders_images_load_no_sideways_scroll(page):
     m = re.search(r"<pre id=\"probe\">(.*?)</pre>", res.stdout, re.S)
     assert m, f"the page did not finish loading: {res.stderr[-500:]}"
     r = json.loads(m.group(1).replace("&quot;", '"').replace("&amp;", "&"))
-    assert r["images"] == 5 and r["loaded"] == r["images"]
+    assert r["images"] == 7 and r["loaded"] == r["images"]
+    assert "sections" in r["figures"] and "animation" in r["figures"]
     assert r["innerWidth"] == WIDTH
     assert r["scrollWidth"] <= r["innerWidth"], "the page scrolls sideways at 1280 px"
     assert r["closedDetails"] >= 3          # detail tables collapsed by default

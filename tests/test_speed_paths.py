@@ -108,7 +108,7 @@ def test_3d_check_at_default_resolution_agrees_with_the_2d_engine(request, name)
     from gearcad.core.schema import CHECK_DEFAULTS
 
     eng = request.getfixturevalue(_case(request, name))
-    r = check_3d(eng, angles=CHECK_DEFAULTS["angles_3d"], tol=CHECK_DEFAULTS["tessellation"])
+    r = check_3d(eng, angles=37, tol=DEFAULT_TOL)
     c2, c3, hit, band = r["clearance_2d"], r["clearance_3d"], r["collide_3d"], r["band"]
     assert r["pairs"] > 100
     assert r["unexplained"] == 0 and "not explained" not in r["agreement"]

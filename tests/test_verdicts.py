@@ -70,39 +70,37 @@ def test_engine_matches_brute_force(design):
 
 
 def test_exit_status_and_verdict_line(tmp_path, reference_path, capsys):
-    """The reference meshes (exit 0) although a coning section 3 % deeper interferes: the
-    coning verdict has its own line and stays out of the exit status unless asked for; with
-    --coning-verdict the same run exits 3 and the last line says how deep and where."""
+    """A coning section 3 % deeper interferes, and the face width is in the verdict: exit 3,
+    the last line says how deep and where (the section included); each section has its line.
+    With --no-coning the nominal section alone meshes (exit 0) and the sentence says so."""
     import json
 
     from gearcad.cli import main
 
     args = ["check", str(reference_path), "--out", str(tmp_path), "--no-3d", "--angles", "31",
-            "--coning", "1.03", "1.0", "1.0", "--backlash-teeth", "2", "--samples", "301"]
-    assert main(args) == 0
+            "--backlash-teeth", "2", "--samples", "301"]
+    assert main(args + ["--coning", "1.03", "1.0", "1.0"]) == 3
     out = capsys.readouterr().out.strip().splitlines()
-    assert out[-1].startswith("VERDICT: meshes.")
-    assert any(ln.startswith("  coning: coning sections interfere") and "not in the verdict"
-               in ln for ln in out)
+    last = out[-1]
+    assert last.startswith("VERDICT: interferes.") and "um deep" in last and "tooth" in last
+    assert "front section" in last and "whole face width" in last
+    assert any(ln.startswith("  section front: 2D") for ln in out)
     rep = json.loads((tmp_path / "hd20-i80-reference" / "check" / "report.json").read_text())
     s = rep["summary"]
-    assert s["verdict"] == "meshes" and s["coning_verdict"] == "interferes"
-    assert s["mesh_3d"] == "not run" and "rule" in s and isinstance(rep["warnings"], list)
-    assert main(args + ["--coning-verdict"]) == 3
+    assert s["verdict"] == "interferes" and s["coning_verdict"] == "interferes"
+    assert s["design_verdict"] == "meshes" and s["worst"]["section"] == "front"
+    assert s["parts_check"] == "not run" and "rule" in s and isinstance(rep["warnings"], list)
+    assert main(args + ["--no-coning"]) == 0
     last = capsys.readouterr().out.strip().splitlines()[-1]
-    assert last.startswith("VERDICT: interferes.") and "um deep" in last and "tooth" in last
-    rep = json.loads((tmp_path / "hd20-i80-reference" / "check" / "report.json").read_text())
-    assert rep["summary"]["verdict"] == "interferes"
-    assert rep["summary"]["coning_verdict"] == "interferes"
-    assert rep["summary"]["design_verdict"] == "meshes"
+    assert last.startswith("VERDICT: meshes.") and "nominal section only" in last
 
 
-def test_coning_in_verdict_from_the_template(reference_design):
+def test_coning_off_from_the_template(reference_design):
     from gearcad.checks.settings import resolve_settings
 
-    d = reference_design.replace(check={"coning_in_verdict": True})
-    assert resolve_settings(d).coning_in_verdict is True
-    assert resolve_settings(reference_design).coning_in_verdict is False
+    assert resolve_settings(reference_design.replace(check={"coning": False})).coning is False
+    assert resolve_settings(reference_design).coning is True
+    assert resolve_settings(reference_design).sections == 3
 
 
 def test_warnings_reach_the_report(reference_design):

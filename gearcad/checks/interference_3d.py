@@ -1,4 +1,10 @@
-"""3D interference check with trimesh and python-fcl (docs/theory.md section 6, last item).
+"""A planar cross-check of the 2D engine with trimesh and python-fcl: **not** a check of the
+parts. It tessellates the 2D engine's own outlines (the FS half teeth and the CS ring of
+:mod:`gearcad.checks.clearance`), extrudes them into prisms of one height and moves them in the
+plane, so its distances are the 2D engine's again, measured another way. It is kept as an
+independent test of the 2D engine's distances (tests and benchmarks) and is not a stage of the
+check: the parts as built, over the face width, are judged by the mesh check of the built parts
+(:mod:`gearcad.checks.parts_check`, docs/theory.md section 6).
 
 The only check module that imports trimesh (lazily, inside the functions). The FS tooth is
 tessellated once, as two prisms (its right half and its left half, so that each flank gets

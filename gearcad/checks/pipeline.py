@@ -488,6 +488,8 @@ def report_dict(ctx: CheckContext) -> dict:
             "coning": pc.coning, "band": pc.band, "deflection": dict(pc.deflection),
             "sources": dict(pc.sources), "sentence": pc.sentence(),
             "min_clearance": list(pc.min_clearance), "per_section": pc.section_summary(),
+            "min_clearance_right": [float(x) for x in pc.right.min(axis=(1, 2))],
+            "min_clearance_left": [float(x) for x in pc.left.min(axis=(1, 2))],
             "angles": int(len(pc.theta)), "teeth": int(len(pc.teeth)),
             "time_s": pc.time_s, "timings_s": {**pc.timings, **parts["seconds"]}}
     return report
