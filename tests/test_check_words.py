@@ -197,7 +197,10 @@ def test_hertz_warnings_reach_report_json_result_json_and_the_page(run_out):
     box = re.search(r"<div class='verdict (\w+)' id='verdict'>(.*?)</div>", page, re.S)
     assert box.group(1) == "warn"                   # meshes, with a warning to heed
     assert "near-conforming contact" in box.group(2)
-    assert rep["summary"]["cautions"] == rep["warnings"]
+    # with [check] coning = false the box also says the nominal section was judged alone
+    cautions = rep["summary"]["cautions"]
+    assert cautions[0].startswith("the nominal section only")
+    assert cautions[1:] == rep["warnings"]
 
 
 def test_amber_box_always_says_why():
@@ -408,7 +411,9 @@ def test_guide_lists_the_report_as_the_page_shows_it():
     order = [row.index(s) for s in PAGE_SECTIONS]
     assert order == sorted(order), (PAGE_SECTIONS, row)
     pngs = next(ln for ln in GUIDE.splitlines() if ln.startswith("| `interference_map.png`"))
-    assert {f"{k}.png" for k in FIGURE_TITLES} == set(re.findall(r"`(\w+\.png)`", pngs))
+    files = {"animation": "mesh_animation.gif"}
+    assert {files.get(k, f"{k}.png") for k in FIGURE_TITLES} == \
+        set(re.findall(r"`(\w+\.(?:png|gif))`", pngs))
 
 
 def test_page_sections_in_the_documented_order(tmp_path):
