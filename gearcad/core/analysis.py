@@ -150,9 +150,7 @@ def flank_masks(roots: Roots, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     region 2; where a design has no region-2 contact, the region-1 conjugate of the FS concave
     arc forms the lower flank instead (the FS tangent's conjugate is the transition)."""
     concave = free & (roots.branch == 1) & (roots.segment == 0)
-    convex = free & (roots.branch == 2)
-    if convex.sum() < 3:
-        convex = free & (roots.branch == 1) & (roots.segment == 2)
+    convex = free & ((roots.branch == 2) | ((roots.branch == 1) & (roots.segment == 2)))
     return concave, convex
 
 

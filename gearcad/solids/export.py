@@ -97,6 +97,13 @@ def tooth_faces(shape, r_lo: float, r_hi: float):
     return out
 
 
+def _is_extrusion(face) -> bool:
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+    from OCP.GeomAbs import GeomAbs_SurfaceOfExtrusion
+
+    return BRepAdaptor_Surface(face).GetType() == GeomAbs_SurfaceOfExtrusion
+
+
 def extrusion_faces(shape):
     """Faces swept by a straight extrusion of a spline (the cam and bearing flanks)."""
     from OCP.BRepAdaptor import BRepAdaptor_Surface
@@ -119,8 +126,10 @@ def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
          coarse_tol: float = STL_BODY_TOLERANCE, angular: float = STL_ANGULAR_TOLERANCE,
          ruled_faces=()):
     """Two-level tessellation in place (see the module docstring): ``fine_faces`` (tooth
-    faces) first with the fine tolerance, ``ruled_faces`` (spline extrusions, if any) from their
-    boundary nodes only, then the rest of the part, which reuses their edge discretisation."""
+    faces) first with the fine tolerance (those that are spline extrusions, the exact-spline CS
+    flanks, from their boundary nodes only), ``ruled_faces`` (spline extrusions, if any) from
+    their boundary nodes only, then the rest of the part, which reuses their edge
+    discretisation."""
     from OCP.BRep import BRep_Builder
     from OCP.BRepMesh import BRepMesh_IncrementalMesh
     from OCP.BRepTools import BRepTools
@@ -153,13 +162,21 @@ def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
     # than Watson, but has been seen to give up on a face (the cam cap); then the whole part
     # is meshed again with Watson. A face without triangulation is an error, never a hole.
     coarse = max(coarse_tol, fine_tol)
+    fine_ruled = [f for f in fine_faces if _is_extrusion(f)]
+    fine_analytic = [f for f in fine_faces if not _is_extrusion(f)]
     for algo in (IMeshTools_MeshAlgoType.IMeshTools_MeshAlgoType_Delabella,
                  IMeshTools_MeshAlgoType.IMeshTools_MeshAlgoType_Watson):
         BRepTools.Clean_s(shape)
         # Watson is the faster one on the many small tooth faces
         watson = IMeshTools_MeshAlgoType.IMeshTools_MeshAlgoType_Watson
-        if fine_faces:
-            BRepMesh_IncrementalMesh(compound(fine_faces), params(fine_tol, watson),
+        if fine_analytic:
+            BRepMesh_IncrementalMesh(compound(fine_analytic), params(fine_tol, watson),
+                                     Message_ProgressRange())
+        if fine_ruled:
+            # a spline extrusion is straight along the axis: the triangles between the fine
+            # nodes of its two profile edges lie on it to the edges' chord error. Interior
+            # nodes under surface-deflection control would only fill it (hundreds of MB)
+            BRepMesh_IncrementalMesh(compound(fine_ruled), params(fine_tol, watson, False),
                                      Message_ProgressRange())
         if ruled_faces:
             BRepMesh_IncrementalMesh(compound(ruled_faces), params(coarse, watson, False),
