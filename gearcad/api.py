@@ -100,6 +100,35 @@ class Parts:
         return build_all(self.design, self.analysis, out_dir, formats, stl_tolerance,
                          progress=progress, built=built)
 
+    def tooth_data(self, fs_ball: float | None = None, cs_ball: float | None = None) -> dict:
+        """Tooth data and inspection dimensions of the FS and the CS (the contents of
+        ``tooth_data.json``: module, teeth, pitch, tip and root diameters, arcs with their
+        tolerance, tooth thickness, measurement over (FS) or between (CS) two balls);
+        ``fs_ball`` / ``cs_ball``: a ball diameter in mm instead of the one chosen to touch
+        the flanks at the pitch circle."""
+        from gearcad.core.tooth_data import tooth_data
+
+        return tooth_data(self.analysis, fs_ball, cs_ball)
+
+    def drawing(self, part: str, out_dir, formats=("pdf", "svg", "dxf")) -> dict[str, Path]:
+        """The A3 drawing of ``part`` ("flexspline" or "circular_spline") written into
+        ``out_dir`` as ``<part>_drawing.pdf`` / ``.svg`` / ``.dxf``; {file name: Path}."""
+        from gearcad.files.outputs import checked_output
+        from gearcad.solids.drawing import write_drawing, write_drawing_dxf
+
+        if part not in ("flexspline", "circular_spline"):
+            raise ValueError(f"part {part!r}: a drawing is made of the flexspline or the "
+                             f"circular_spline")
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        data = self.tooth_data()
+        files = write_drawing(self.analysis, self.dims, data, part, out,
+                              tuple(f for f in formats if f in ("pdf", "svg")))
+        if "dxf" in formats:
+            path = checked_output(out / f"{part}_drawing.dxf")
+            files[path.name] = write_drawing_dxf(self.analysis, self.dims, data, part, path)
+        return files
+
     def assembled(self):
         """The assembly as it runs at WG angle 0: the FS rim deformed by the WG with every
         tooth placed by the exact kinematics, in mesh with the CS, around the cam and bearing

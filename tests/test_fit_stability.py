@@ -11,7 +11,9 @@ from tests.designs import make_template
 
 KAPPAS = np.round(np.arange(0.95, 1.05 + 1e-9, 0.005), 3)
 STEP = 0.02        # mm: largest change of a fitted radius per 0.005 of kappa
-REGION_END_STEP = 0.1   # mm: the step in which region 2 ends (the lower flank changes source)
+REGION_END_STEP = 0.1   # mm: the steps in which region 2 shrinks to nothing (its points at least
+#                         halve): the lower flank changes from the conjugate of one FS arc to
+#                         that of the other
 
 
 @pytest.fixture(scope="module")
@@ -39,7 +41,7 @@ def test_kappa_sweep_radii_move_smoothly(sweep):
     for a, b in zip(sweep, sweep[1:]):
         assert abs(b["concave"].radius - a["concave"].radius) < STEP, b["kappa"]
         step = abs(b["convex"].radius - a["convex"].radius)
-        region_ends = a["region2"] > 0 and b["region2"] == 0
+        region_ends = b["region2"] < a["region2"] / 2
         assert step < (REGION_END_STEP if region_ends else STEP), (b["kappa"], step)
     # region 2 does end inside the sweep (the one step allowed more)
     assert sweep[0]["region2"] > 0 and sweep[-1]["region2"] == 0

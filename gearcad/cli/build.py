@@ -19,7 +19,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="out", metavar="DIR",
                    help="output root; files go to DIR/<name>/ (default: out)")
     p.add_argument("--formats", default="step,stl,dxf",
-                   help="comma-separated subset of step,stl,dxf (design.json is always written)")
+                   help="comma-separated subset of step,stl,dxf,drawing,cutting (design.json is "
+                        "always written; drawing: tooth_data.json and the part drawings; "
+                        "cutting: the CS tooth space for wire EDM and the flank points)")
     p.add_argument("--stl-tolerance", type=positive, default=None, metavar="MM",
                    help="STL chord error on the tooth flanks, mm (default 1e-5; the rest of "
                         "each part uses max(1e-3, this))")

@@ -20,7 +20,8 @@ from gearcad.files.outputs import new_file_mode, temp_dir, write_json
 from gearcad.core.errors import BuildError, DesignError, one_line
 from gearcad.solids.dims import PART_NAMES
 
-FORMATS = ("step", "stl", "dxf")
+FORMATS = ("step", "stl", "dxf", "drawing", "cutting")
+DEFAULT_FORMATS = ("step", "stl", "dxf")
 
 
 def _formats(text) -> tuple[str, ...]:
@@ -152,6 +153,38 @@ def export_jobs(formats, parts, dims, analysis, tmp: Path, fine: float, coarse: 
                                                                       bands[n], fine, coarse))
     if "dxf" in formats and "flexspline" in parts:
         jobs["profiles.dxf"] = lambda: E.export_dxf(analysis, tmp / "profiles.dxf")
+    if "drawing" in formats and "flexspline" in parts:
+        jobs.update(drawing_jobs(analysis, dims, tmp))
+    if "cutting" in formats and "flexspline" in parts:
+        jobs["cs_space_cut.dxf"] = lambda: E.export_cutting_dxf(analysis,
+                                                                tmp / "cs_space_cut.dxf")
+        jobs["cs_flank_points.csv"] = lambda: E.export_flank_points(analysis,
+                                                                    tmp / "cs_flank_points.csv")
+    return jobs
+
+
+def drawing_jobs(analysis, dims, tmp: Path) -> dict:
+    """``tooth_data.json`` and, per toothed part, ``<part>_drawing.pdf``, ``.svg``, ``.dxf``."""
+    import functools
+    import json
+
+    from gearcad.core.tooth_data import tooth_data
+    from gearcad.files.outputs import atomic_path
+    from gearcad.solids import drawing as D
+
+    data = functools.cache(lambda: tooth_data(analysis))
+
+    def write_json_file():
+        with atomic_path(tmp / "tooth_data.json") as t:
+            Path(t).write_text(json.dumps(data(), indent=2) + "\n")
+
+    jobs = {"tooth_data.json": write_json_file}
+    for part in ("flexspline", "circular_spline"):
+        for ext in ("pdf", "svg"):
+            jobs[f"{part}_drawing.{ext}"] = (lambda p=part, e=ext: D.write_drawing(
+                analysis, dims, data(), p, tmp, (e,)))
+        jobs[f"{part}_drawing.dxf"] = (lambda p=part: D.write_drawing_dxf(
+            analysis, dims, data(), p, tmp / f"{p}_drawing.dxf"))
     return jobs
 
 
@@ -285,7 +318,7 @@ def make_parts(design, analysis, progress=print):
     return dims, parts, outline_checks(parts), time.perf_counter() - t0
 
 
-def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
+def build_all(design, analysis, out_dir, formats=DEFAULT_FORMATS, stl_tolerance=None,
               progress=print, built=None, parallel: bool = True) -> dict:
     """Build the three parts and write the requested exports into ``out_dir`` (the design's
     folder, e.g. ``out/<name>``; files land directly in it). Returns {file kind: Path}.
@@ -333,9 +366,15 @@ def build_all(design, analysis, out_dir, formats=FORMATS, stl_tolerance=None,
             seconds["assembly.step"] = write_assembly_step(parts, tmp)
         for fmt, label in (("step", "STEP: 3 parts + assembly"),
                            ("stl", f"STL: flank tolerance {fine:g} mm, body {coarse:g} mm"),
-                           ("dxf", "DXF: FS and CS outlines")):
+                           ("dxf", "DXF: FS and CS outlines"),
+                           ("drawing", "drawings and tooth data"),
+                           ("cutting", "cutting data: CS tooth space DXF, flank points CSV")):
             if fmt in formats:
-                timings[fmt] = sum(t for n, t in seconds.items() if n.endswith("." + fmt))
+                ends = {"drawing": ("_drawing.pdf", "_drawing.svg", "_drawing.dxf",
+                                    "tooth_data.json"),
+                        "cutting": ("cs_space_cut.dxf", "cs_flank_points.csv")}.get(
+                    fmt, ("." + fmt,))
+                timings[fmt] = sum(t for n, t in seconds.items() if n.endswith(ends))
                 say(f"  {label}, {timings[fmt]:.2f} s")
         if "_wall" in seconds:
             timings["exports_wall"] = seconds["_wall"]

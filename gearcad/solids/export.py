@@ -288,3 +288,112 @@ def read_dxf_chains(path) -> dict:
         out[layer] = {"types": sorted({e.dxftype() for e in ents}), "n": len(ents),
                       "segments": segs}
     return out
+
+
+# ----------------------------------------------------------------------------------------------
+# cutting data
+
+
+def offset_chain(prims, offset: float) -> list:
+    """A closed chain of arcs and lines (minor arcs) offset by ``offset`` mm to its right
+    (into the region a clockwise contour encloses). Tangent joints stay joined; at a corner
+    where the offset pieces part, an arc about the corner joins them (the wire rolls round it);
+    where they cross (two arcs), both are trimmed to the crossing nearest the corner."""
+    from gearcad.core.cs_flank import circle_circle
+
+    if offset == 0:
+        return list(prims)
+    geo = []            # [kind, centre or None, radius or normal, start, end, sweep sign]
+    for p in prims:
+        if isinstance(p, Line):
+            t = p.tangent_at_start()
+            nrm = np.array([t[1], -t[0]]) * offset
+            geo.append(["line", None, None, np.add(p.start, nrm), np.add(p.end, nrm)])
+        else:
+            c = np.asarray(p.center)
+            r = p.radius + offset if p.sweep > 0 else p.radius - offset
+            if r <= 0:
+                raise BuildError(f"wire offset {offset:g} mm: an arc of radius {p.radius:.4f} "
+                                 f"mm vanishes")
+            f = r / p.radius
+            geo.append(["arc", c, r, c + f * (np.asarray(p.start) - c),
+                        c + f * (np.asarray(p.end) - c)])
+    n = len(geo)
+    fillets = {}
+    for i in range(n):
+        a, b = geo[i], geo[(i + 1) % n]
+        if float(np.hypot(*(a[4] - b[3]))) < 1e-9:
+            continue
+        corner = np.asarray(prims[i].end)
+        t0, t1 = prims[i].tangent_at_end(), prims[(i + 1) % n].tangent_at_start()
+        turn = float(t0[0] * t1[1] - t0[1] * t1[0])
+        if turn * offset > 0:        # the offsets part: the wire rolls round the corner
+            fillets[i] = Arc(tuple(corner), abs(offset), tuple(a[4]), tuple(b[3]))
+        elif a[0] == "arc" and b[0] == "arc":
+            x = circle_circle(a[1], a[2], b[1], b[2])
+            if not x:
+                raise BuildError(f"wire offset {offset:g} mm: the offset arcs do not meet")
+            q = min(x, key=lambda v: float(np.hypot(*(v - corner))))
+            a[4], b[3] = q, q
+        else:
+            raise BuildError(f"wire offset {offset:g} mm: a corner at a straight piece")
+    out = []
+    for i, g in enumerate(geo):
+        if g[0] == "line":
+            out.append(Line(tuple(g[3]), tuple(g[4])))
+        else:
+            out.append(Arc(tuple(g[1]), g[2], tuple(g[3]), tuple(g[4])))
+        if i in fillets:
+            out.append(fillets[i])
+    return out
+
+
+def cutting_contour(analysis, wire_offset: float = 0.0) -> list:
+    """CS tooth space 0 closed across its opening by the tip circle (arcs and lines, gear
+    frame), offset by ``wire_offset`` mm into the space (the wire-centre path: wire radius plus
+    spark gap; 0: the contour itself)."""
+    from gearcad.solids.outline import cs_space_closed
+
+    prims = [p.prim for p in cs_space_closed(analysis.cs)]
+    return offset_chain(prims, wire_offset)
+
+
+def export_cutting_dxf(analysis, path, wire_offset: float = 0.0) -> Path:
+    """The CS tooth space as one closed contour for wire EDM (layer CS_SPACE_CUT: ARC and LINE
+    only, gear frame, mm), and, where ``wire_offset`` is given, the wire-centre path (layer
+    WIRE_PATH)."""
+    import ezdxf
+
+    doc = ezdxf.new("R2010", setup=False)
+    doc.units = ezdxf.units.MM
+    msp = doc.modelspace()
+    layers = {"CS_SPACE_CUT": cutting_contour(analysis, 0.0)}
+    if wire_offset:
+        layers["WIRE_PATH"] = cutting_contour(analysis, wire_offset)
+    from gearcad.solids.outline import Piece
+
+    for i, (name, prims) in enumerate(layers.items()):
+        doc.layers.add(name, color=[1, 5][i])
+        _add_chain(msp, [Piece(p, False) for p in prims], name)
+    with atomic_path(path) as tmp:
+        doc.saveas(tmp)
+    return Path(path)
+
+
+def export_flank_points(analysis, path) -> Path:
+    """The exact conjugate points of the right flank of CS tooth space 0 (gear frame, ordered
+    from the root circle to the tip circle) with unit normals pointing out of the material into
+    the space, as CSV: ``x_mm, y_mm, nx, ny, radius_mm``."""
+    pts = np.asarray(analysis.cs.exact_points, float)
+    t = np.gradient(pts, axis=0)
+    t /= np.hypot(t[:, 0], t[:, 1])[:, None]
+    n = np.column_stack([t[:, 1], -t[:, 0]])
+    n *= np.where(n[:, 0] < 0, 1.0, -1.0)[:, None]     # the space lies at smaller x
+    rows = ["# exact conjugate CS flank (right side of tooth space 0, gear frame, mm); "
+            "normals out of the material",
+            "x_mm,y_mm,nx,ny,radius_mm"]
+    for p, q in zip(pts, n):
+        rows.append(f"{p[0]:.9f},{p[1]:.9f},{q[0]:.9f},{q[1]:.9f},{math.hypot(*p):.9f}")
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text("\n".join(rows) + "\n")
+    return Path(path)
