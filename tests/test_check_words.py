@@ -34,8 +34,9 @@ def _template(tmp_path, reference_path, name="words", **sections) -> Path:
 
 @pytest.fixture(scope="module")
 def hd20_i100():
-    """hd20-i100 of templates/family-size20-ratios.toml: the arcs fit their points to 0.034 um,
-    but the bridge between them lies 1.23 um from the exact conjugate."""
+    """hd20-i100 of templates/family-size20-ratios.toml: the fitted CS arcs are bridged by a
+    common tangent (a 0.69 um gap), the flank as built lies 0.069 um from the exact
+    conjugate."""
     from gearcad.family.members import load_family
 
     fam = load_family(ROOT / "templates" / "family-size20-ratios.toml")
@@ -69,28 +70,27 @@ def test_flank_deviation_is_the_built_flank_against_a_dense_brute_force(hd20_i10
     from scipy.spatial import cKDTree
 
     cs = hd20_i100_analysis.cs
-    assert cs.gap_kind == "common tangent" and cs.gap > 1e-3    # a real bridge
+    assert cs.gap_kind == "common tangent" and cs.gap > 1e-4    # a real bridge
     pts = np.vstack([p.points(1.0, min_points=int(p.length / 1e-6) + 2)
                      for p in cs.flank_chain()])
     brute = float(cKDTree(pts).query(cs.exact_points)[0].max())
     assert hd20_i100_analysis.flank_deviation == cs.flank_deviation
     assert cs.flank_deviation == pytest.approx(brute, abs=1e-9)
-    # the arcs alone fit their points far better than the flank as built follows the conjugate
-    assert max(cs.concave.max_deviation, cs.convex.max_deviation) < 0.05e-3
-    assert cs.flank_deviation == pytest.approx(1.2277e-3, abs=1e-7)
+    assert max(cs.concave.max_deviation, cs.convex.max_deviation) <= cs.flank_deviation + 1e-9
+    assert cs.flank_deviation == pytest.approx(0.06935e-3, abs=1e-8)
 
 
 def test_hd20_i100_meshes_within_its_flank_deviation(hd20_i100, hd20_i100_analysis):
-    """0.857 um deep against the built flank's 1.228 um (the fitted arcs' 0.034 um, floored at
-    0.1 um, made it interfere before)."""
+    """0.061 um deep against the built flank's 0.069 um (plus the resolution): the tolerance is
+    the flank as built."""
     from gearcad.checks.pipeline import RESOLUTION
 
     ctx, report = _evaluate(hd20_i100, hd20_i100_analysis, angles=181)
     s = report["summary"]
     assert s["penetration_tolerance"] == hd20_i100_analysis.cs.flank_deviation + RESOLUTION
-    assert s["max_penetration"] == pytest.approx(0.8571e-3, abs=1e-7)
+    assert s["max_penetration"] == pytest.approx(0.0612e-3, abs=1e-7)
     assert s["verdict"] == "meshes" and s["design_verdict"] == "meshes"
-    assert "1.229 um" in s["verdict_text"] and "flank as built" in s["verdict_text"]
+    assert "0.070 um" in s["verdict_text"] and "flank as built" in s["verdict_text"]
     assert "flank as built" in s["penetration_tolerance_why"]
 
 
@@ -99,12 +99,12 @@ def test_allowed_penetration_key_sets_the_tolerance(hd20_i100, hd20_i100_analysi
     negative value demands that clearance."""
     from gearcad.checks.settings import resolve_settings
 
-    d = hd20_i100.replace(check={"allowed_penetration": 0.5})
-    assert resolve_settings(d).allowed_penetration == pytest.approx(0.5e-3, abs=1e-15)
+    d = hd20_i100.replace(check={"allowed_penetration": 0.05})
+    assert resolve_settings(d).allowed_penetration == pytest.approx(0.05e-3, abs=1e-15)
     _, rep = _evaluate(d, hd20_i100_analysis, angles=31)
     s = rep["summary"]
-    assert s["verdict"] == "interferes" and s["penetration_tolerance"] == pytest.approx(5e-4)
-    assert "allowed_penetration = 0.5 um" in s["verdict_text"]
+    assert s["verdict"] == "interferes" and s["penetration_tolerance"] == pytest.approx(5e-5)
+    assert "allowed_penetration = 0.05 um" in s["verdict_text"]
     _, rep = _evaluate(hd20_i100.replace(check={"allowed_penetration": 2.0}),
                        hd20_i100_analysis, angles=31)
     assert rep["summary"]["verdict"] == "meshes"
@@ -322,11 +322,18 @@ def test_mm_key_limit_in_mm(reference_design):
     with pytest.raises(SolveError) as e:
         analyze(d, "exact", "envelope", 301)
     msg = str(e.value)
-    assert "limit circular_spline.max_arc_gap = 0.0001 mm" in msg and "1.1" in msg
+    assert "limit circular_spline.max_arc_gap = 0.0001 mm" in msg and "1.058 um" in msg
 
 
-def test_exact_spline_warning_names_the_key(hd20_i100_analysis):
-    w = [x for x in hd20_i100_analysis.warnings if "from the exact conjugate" in x]
+def test_exact_spline_warning_names_the_key():
+    """A three-lobe design whose fitted flank lies 2.4 um from the exact conjugate."""
+    from gearcad.core.analysis import analyze
+    from gearcad.core.design import design_from_dict
+    from tests.designs import make_template
+
+    a = analyze(design_from_dict(make_template(20, 50, 3, "cosine", 1.0, name="t3")))
+    assert a.cs.flank_deviation > 1e-3
+    w = [x for x in a.warnings if "from the exact conjugate" in x]
     assert w and "circular_spline.exact_spline = true" in w[0]
 
 

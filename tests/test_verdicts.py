@@ -114,14 +114,25 @@ def test_warnings_reach_the_report(reference_design):
 
 
 def test_cs_outline_closed_when_the_convex_fit_cannot_join():
-    """A three-lobe design whose convex fit (7 points, radius ~200 mm) holds the concave circle:
-    no crossing and no internal tangent. The concave arc runs on to the tip circle, the
-    outline stays closed, and the user is told."""
+    """A three-lobe design with only 7 region-2 contact points: fitted alone, they give a
+    circle (radius ~200 mm) that holds the concave circle: no crossing and no internal
+    tangent. The concave arc then runs on to the tip circle, the outline stays closed, and the
+    user is told. The whole lower flank (region 2 and the conjugate of the FS concave arc, as
+    the analysis fits it) gives a convex arc that joins."""
+    from gearcad.core.cs_flank import build_cs_flank
     from gearcad.core.geometry2d import chain_gaps
 
     d = random_designs(1, seed=2)[0]
     a = analyze(d, "exact", "envelope", 1001)
-    assert a.cs.convex is None
-    assert any("neither crosses" in w for w in a.warnings)
-    gap, _ = chain_gaps(a.cs.space_chain(), closed=False)
+    assert a.cs.convex is not None and not any("neither crosses" in w for w in a.warnings)
+    r, cs = a.roots, a.cs
+    concave = a.contact & (r.branch == 1) & (r.segment == 0)
+    region2 = a.contact & (r.branch == 2)
+    assert 3 <= region2.sum() < 10
+    alone = build_cs_flank(r.xy[concave], r.xy[region2], r.xy[a.contact], cs.root_radius,
+                           cs.tip_radius, cs.fs_tip_path_radius, cs.fs_root_path_radius, d.z2,
+                           d.max_arc_gap)
+    assert alone.convex is None
+    assert any("neither crosses" in w for w in alone.warnings)
+    gap, _ = chain_gaps(alone.space_chain(), closed=False)
     assert gap < 1e-9

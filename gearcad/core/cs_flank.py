@@ -8,7 +8,8 @@ larger ``x2``), from the root circle down to the tip circle:
 
 - concave arc: least-squares circle through the contact points of region 1 on the FS convex
   arc (they lie near the CS root);
-- convex arc: least-squares circle through the contact points of region 2;
+- convex arc: least-squares circle through the contact points of the lower flank (region 2
+  and the region-1 conjugate of the FS concave arc: :func:`gearcad.core.analysis.flank_masks`);
 - root circle: clears the largest radius reached by the FS tip corner by ``root_clearance``;
 - tip circle: at the lowest contact point of the convex flank (below it the swept boundary is
   traced by the FS tip corner and CS material would be cut), raised where needed so that it
@@ -32,7 +33,7 @@ from gearcad.core.geometry2d import Arc, Line, mirror_chain, rotate_chain
 MAX_ARC_GAP = 1e-2    # mm: default limit on the miss between the two fitted arcs. The arcs
 #                       are extrapolated beyond their points into the transition zone, so
 #                       they miss by about 1 um on the reference design (the published arcs by
-#                       0.87 um, ours by 1.14 um) and by a few um on other ratios; the common
+#                       0.87 um, ours by 1.05 um) and by a few um on other ratios; the common
 #                       tangent bridges that G1. What matters is the flank's distance from
 #                       the exact conjugate (``flank_deviation``), reported and warned about.
 FLANK_DEVIATION_WARN = 1e-3  # mm
