@@ -22,15 +22,16 @@ _LAZY = {
     "Analysis": "gearcad.api", "CheckResult": "gearcad.api", "PartModel": "gearcad.api",
     "Parts": "gearcad.api", "analyze": "gearcad.api", "build": "gearcad.api",
     "check": "gearcad.api", "load": "gearcad.api", "run": "gearcad.api",
+    "design": "gearcad.api", "DesignResult": "gearcad.api",
     "Design": "gearcad.core.design", "ToothParams": "gearcad.core.design",
     "load_design": "gearcad.files.templates",
     "BuildError": "gearcad.core.errors", "DesignError": "gearcad.core.errors",
     "GearcadError": "gearcad.core.errors", "SolveError": "gearcad.core.errors",
 }
 
-__all__ = ["Analysis", "BuildError", "CheckResult", "Design", "DesignError", "GearcadError",
-           "PartModel", "Parts", "SolveError", "ToothParams", "analyze", "build", "check",
-           "load", "load_design", "run", "__version__"]
+__all__ = ["Analysis", "BuildError", "CheckResult", "Design", "DesignError", "DesignResult",
+           "GearcadError", "PartModel", "Parts", "SolveError", "ToothParams", "analyze", "build",
+           "check", "design", "load", "load_design", "run", "__version__"]
 
 
 def __getattr__(name):

@@ -17,6 +17,7 @@ layer over these functions.
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,6 +26,7 @@ from typing import Any, Callable
 from gearcad.core.analysis import ConjugateAnalysis
 from gearcad.core.analysis import analyze as _analyze
 from gearcad.core.design import Design
+from gearcad.core.errors import DesignError, GearcadError, SolveError
 
 #: the result of :func:`analyze`: roots, contact, conjugate regions and the fitted CS flank
 Analysis = ConjugateAnalysis
@@ -341,3 +343,143 @@ def exit_status(result: dict) -> int:
 
     check = result.get("check")
     return report_status(check) if check and "summary" in check else 0
+
+
+# ---------------------------------------------------------------------------------------------
+# tooth synthesis
+
+#: the default search budget: evaluations and seconds (whichever runs out first)
+DESIGN_EVALS = 480
+DESIGN_SECONDS = 150.0
+#: the best candidates of the search re-checked in full, at most, before giving up
+RECHECKS = 4
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    """A synthesised tooth: the template written, its objective, the constraint slacks (mm,
+    >= 0 satisfied), the search's account and the full check of the written template."""
+
+    name: str
+    template: dict
+    objective: float
+    terms: dict
+    slacks: dict
+    meshes: bool                 # the verdict of the full check of the written template
+    verdict: str
+    claimed: str                 # what the search claimed for it ("meshes" or "interferes")
+    evaluations: int
+    seconds: float
+    stopped: str                 # why the search stopped, in words
+    budget_ran_out: bool
+    path: Path | None
+    history_path: Path | None
+    plot_path: Path | None
+    check: CheckResult = field(repr=False, default=None)
+
+
+def design(size: float, ratio: float, lobes: int = 2, *, model: str | None = None,
+           objective=("load-sharing",), base=None, margin: float = 0.0, seed: int = 0,
+           budget_evals: int = DESIGN_EVALS, budget_seconds: float = DESIGN_SECONDS,
+           jobs: int = 1, out=None, name: str | None = None,
+           max_fit: float | None = None, on_progress: Callable[[dict], None] | None = None,
+           progress: Progress = None) -> DesignResult:
+    """A double-arc tooth for ``size`` (pitch diameter size/10 in) and ``ratio`` with
+    ``lobes`` that meshes with ``margin`` (mm) and is best for ``objective`` (one or two of
+    ``load-sharing``, ``backlash``, ``pressure``), searched by differential evolution from
+    ``base`` (a template path or dict; default the reference design) scaled to the module
+    (:mod:`gearcad.checks.synthesis`). The best design is written to ``out`` (a .toml path;
+    with ``design.csv`` and ``design.png`` beside it) and re-checked in full from the written
+    file: ``load_design`` + :func:`analyze` + :func:`check`. One-line DesignError for an
+    impossible request (nothing written)."""
+    from gearcad.checks import synthesis as syn
+    from gearcad.core.design import design_from_dict
+    from gearcad.files.templates import load_design, read_toml
+
+    say = progress or (lambda *_: None)
+    if base is None:
+        base = Path(__file__).resolve().parents[1] / "templates" / "hd20-i80-reference.toml"
+    raw = base if isinstance(base, dict) else read_toml(Path(base))
+    objective = (objective,) if isinstance(objective, str) else tuple(objective)
+    req = syn.make_request(raw, size, ratio, lobes, model, objective, margin, name,
+                           syn.MAX_FIT if max_fit is None else max_fit)
+    out_path = None if out is None else Path(out)
+    if out_path is not None and out_path.suffix != ".toml":
+        raise DesignError(f"out = {str(out_path)!r}: the template must end in .toml")
+    result = syn.search(req, seed=seed, max_evals=budget_evals, max_seconds=budget_seconds,
+                        jobs=jobs, progress=on_progress)
+    say(f"  search: {len(result.history)} evaluations in {result.seconds:.1f} s, "
+        f"{result.stopped}")
+    # the best candidates, re-checked in full until one agrees with what the search claimed
+    tried = [r for r in result.ranked if r["valid"]][:RECHECKS] or [result.ranked[0]]
+    chosen = None
+    for row in tried:
+        x = [row[k] for k in syn.PARAMETERS]
+        template = syn.template_of(req, x)
+        claimed = "meshes" if row.get("valid") and row.get("slack_mesh", -1.0) >= 0 else \
+            "interferes"
+        try:
+            full = check(analyze(design_from_dict(template)))
+        except GearcadError:
+            continue
+        chosen = (row, template, claimed, full)
+        if full.verdict == claimed and (row["feasible"] or not result.ranked[0]["feasible"]):
+            break
+    if chosen is None:
+        raise SolveError("synthesis: no candidate of the search is a valid tooth "
+                         f"({result.ranked[0].get('error', '')})")
+    row, template, claimed, full = chosen
+    paths = {"toml": None, "csv": None, "png": None}
+    if out_path is not None:
+        paths = _write_design(out_path, template, req, result, row)
+        # re-checked from the written file, as a user would
+        full = check(analyze(load_design(paths["toml"])))
+    return DesignResult(
+        name=req.name, template=template, objective=row.get("objective", math.nan),
+        terms={k[5:]: v for k, v in row.items() if k.startswith("term_")},
+        slacks={k[6:]: v for k, v in row.items() if k.startswith("slack_")},
+        meshes=full.meshes, verdict=full.verdict, claimed=claimed,
+        evaluations=len(result.history), seconds=result.seconds, stopped=result.stopped,
+        budget_ran_out=result.budget_ran_out, path=paths["toml"], history_path=paths["csv"],
+        plot_path=paths["png"], check=full)
+
+
+def _write_design(out_path: Path, template: dict, req, result, row) -> dict:
+    import csv
+    import io
+
+    import tomli_w
+
+    from gearcad.checks import synthesis as syn
+    from gearcad.files.outputs import checked_output, write_text
+    from gearcad.pictures.synthesis import plot_history
+
+    target = checked_output(out_path)
+    terms = ", ".join(f"{k[5:]} {v:.6g}" for k, v in row.items() if k.startswith("term_"))
+    head = (f"# {req.name}: a synthesised double-arc tooth (gearcad design), size {req.size:g}, "
+            f"ratio {req.ratio:g}, {req.lobes} lobes.\n"
+            f"# Objective {', '.join(req.objectives)}: {terms}; search: "
+            f"{len(result.history)} evaluations, {result.stopped}.\n"
+            "# The concave centre (lf, Xf) is derived so that the tooth is exactly G1.\n")
+    write_text(target, head + tomli_w.dumps(template))
+    rows = list(result.history)
+    cols: list[str] = []
+    for r in rows:
+        cols += [k for k in r if k not in cols]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: r.get(k, "") for k in cols})
+    csv_path = write_text(target.with_name("design.csv"), buf.getvalue())
+    pareto = names = None
+    if len(req.objectives) == 2:
+        names = req.objectives
+        ok = [r for r in rows if r.get("feasible")]
+        front = syn.pareto_front(rows, names)
+        pareto = ([(r[f"term_{names[0]}"], r[f"term_{names[1]}"]) for r in ok],
+                  [(r[f"term_{names[0]}"], r[f"term_{names[1]}"]) for r in front])
+    png = plot_history(target.with_name("design.png"), [r["eval"] for r in rows],
+                       [r["objective"] if r.get("feasible") else math.nan for r in rows],
+                       [bool(r.get("feasible")) for r in rows], req.name, pareto, names)
+    return {"toml": target, "csv": csv_path, "png": png}

@@ -29,6 +29,8 @@ COMMANDS = {
     "build": ("gearcad.cli.build", "solids of one design: STEP, STL, DXF and design.json"),
     "check": ("gearcad.cli.check", "meshing checks: clearance map, backlash, coning, 3D, report"),
     "run": ("gearcad.cli.run", "the main job: analysis, solids and checks into <out>/<name>/"),
+    "design": ("gearcad.cli.design", "tooth synthesis: a meshing double-arc tooth for a size, "
+                                     "ratio and lobe count"),
     "family": ("gearcad.cli.family", "a whole gear family from a family template, in parallel"),
     "sensitivity": ("gearcad.cli.sensitivity", "how the CS flank moves with the tooth tolerances"),
     "load": ("gearcad.cli.load", "loaded behaviour: stiffness, lost motion, efficiency, FS "
