@@ -30,6 +30,8 @@ COMMANDS = {
     "check": ("gearcad.cli.check", "meshing checks: clearance map, backlash, coning, the mesh "
                                    "check of the built parts, report"),
     "run": ("gearcad.cli.run", "the main job: analysis, solids and checks into <out>/<name>/"),
+    "design": ("gearcad.cli.design", "tooth synthesis: a meshing double-arc tooth for a size, "
+                                     "ratio and lobe count"),
     "family": ("gearcad.cli.family", "a whole gear family from a family template, in parallel"),
     "sensitivity": ("gearcad.cli.sensitivity", "how the CS flank moves with the tooth tolerances"),
     "load": ("gearcad.cli.load", "loaded behaviour: stiffness, lost motion, efficiency, FS "
