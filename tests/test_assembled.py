@@ -4,7 +4,6 @@ bearing sit inside the deformed bore instead of overlapping the round one."""
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest

@@ -16,7 +16,6 @@ from gearcad.checks.clearance import ClearanceEngine  # noqa: E402
 from gearcad.checks.interference_3d import DEFAULT_TOL, check_3d  # noqa: E402
 from gearcad.core.analysis import analyze  # noqa: E402
 from gearcad.core.kinematics import make_kinematics  # noqa: E402
-from gearcad.core.schema import CHECK_DEFAULTS  # noqa: E402
 
 DESIGNS = corner_designs() + random_designs(4, seed=21)
 

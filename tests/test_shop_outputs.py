@@ -59,7 +59,6 @@ def test_drawing_tables_equal_tooth_data(built):
 
 
 def test_drawings_render(built, tmp_path):
-    from matplotlib import image
 
     from gearcad.solids.drawing import drawing_figure  # noqa: F401 (the same figure as the PDF)
     out, _ = built

@@ -105,7 +105,6 @@ def _brute_depths(eng, models, r) -> np.ndarray:
 
 @pytest.mark.parametrize("name", ["reference", "deeper_w0", "three_lobes"])
 def test_3d_check_at_default_resolution_agrees_with_the_2d_engine(request, name):
-    from gearcad.core.schema import CHECK_DEFAULTS
 
     eng = request.getfixturevalue(_case(request, name))
     r = check_3d(eng, angles=37, tol=DEFAULT_TOL)

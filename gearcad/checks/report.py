@@ -118,7 +118,7 @@ def figure_backlash(bl: dict, title: str, table_teeth: int | None = None):
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=8, loc="upper left")
     ax2.xaxis.set_major_locator(MaxNLocator(integer=True))
-    fig.suptitle(title + f"\nteeth > 0; teeth < 0 mirror them with the flanks swapped",
+    fig.suptitle(title + "\nteeth > 0; teeth < 0 mirror them with the flanks swapped",
                  fontsize=11)
     fig.tight_layout()
     return fig

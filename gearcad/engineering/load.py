@@ -32,7 +32,7 @@ from gearcad.core.schema import (LOAD_SECTION, MATERIAL_SECTION, MOMENTARY_PER_R
                                  RATED_TORQUE_D1_MM, RATED_TORQUE_SIZE20_NM, T1_PER_RATED,
                                  T2_PER_RATED)
 from gearcad.engineering.contact import (ContactInputs, contact_quantities, dowson_higginson,
-                                         effective_modulus, hertz_line)
+                                         effective_modulus)
 
 ARCMIN = math.pi / (180 * 60)
 #: Palmgren's radial deflection of a steel ball on its raceways, delta = C Q^(2/3) D^(-1/3)

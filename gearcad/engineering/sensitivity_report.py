@@ -75,7 +75,7 @@ def tornado(ax, s: Sensitivity, key: str, what: str, worse: int) -> None:
     ax.set_yticks(y, [_label(n, s.tolerances[n]) for n, _ in rows], fontsize=8)
     ax.axvline(0, color="k", lw=0.8)
     ax.set_ylabel("FS tooth tolerance (each \u00b1 as marked)", fontsize=8)
-    ax.set_xlabel(f"change at \u00b1tolerance [\u00b5m]")
+    ax.set_xlabel("change at \u00b1tolerance [\u00b5m]")
     ax.set_title(what, fontsize=9)
     ax.grid(alpha=0.3, axis="x")
 
