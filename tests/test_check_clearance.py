@@ -6,7 +6,6 @@ import dataclasses
 import math
 
 import numpy as np
-import shapely
 from brute_force import sample, side_points_s1
 import pytest
 from scipy.spatial import cKDTree
@@ -85,9 +84,18 @@ def clearance_and_backlash(kin, profile, cs, phi, pose_k, r_p1, left=False, h=1e
         sel = inside & (dc >= dc[inside].max() - 2 * hc)
     else:
         sel = dc <= dc.min() + 2 * hc
-    # exact distances to the CS polyline (segments, not its vertices: at a near-contact the
-    # nearest vertex would be off by up to h^2 / (8 d))
-    dist = shapely.distance(shapely.points(fs[sel]), shapely.LineString(cs_pts))
+    # exact distances to the CS polyline, to the two segments at the nearest vertex (not to
+    # the vertex: at a near-contact it would be off by up to h^2 / (8 d))
+    q = fs[sel]
+    _, k = cKDTree(cs_pts).query(q)
+    dist = np.full(len(q), np.inf)
+    for j in (k - 1, k):
+        j = np.clip(j, 0, len(cs_pts) - 2)
+        a_, b_ = cs_pts[j], cs_pts[j + 1]
+        d = b_ - a_
+        L2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+        u = np.clip(np.einsum("ij,ij->i", q - a_, d) / L2, 0.0, 1.0)
+        dist = np.minimum(dist, np.hypot(*(q - a_ - u[:, None] * d).T))
     clearance = -dist.max() if inside.any() else dist.min()
     m = (r_p >= rr[0]) & (r_p <= rr[-1])
     gap = np.interp(r_p[m], rr, gg) - g_p[m]
