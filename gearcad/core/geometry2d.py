@@ -75,6 +75,10 @@ def _rot(p, angle: float) -> Point:
     return (float(x), float(y))
 
 
+def _move(p, dx: float, dy: float) -> Point:
+    return (p[0] + dx, p[1] + dy)
+
+
 def _mirror(p) -> Point:
     return (-p[0], p[1])
 
@@ -101,6 +105,9 @@ class Line:
 
     def rotated(self, angle: float) -> "Line":
         return Line(_rot(self.start, angle), _rot(self.end, angle))
+
+    def translated(self, dx: float, dy: float) -> "Line":
+        return Line(_move(self.start, dx, dy), _move(self.end, dx, dy))
 
     def mirrored(self) -> "Line":
         return Line(_mirror(self.start), _mirror(self.end))
@@ -164,6 +171,10 @@ class Arc:
     def rotated(self, angle: float) -> "Arc":
         return Arc(_rot(self.center, angle), self.radius, _rot(self.start, angle),
                    _rot(self.end, angle))
+
+    def translated(self, dx: float, dy: float) -> "Arc":
+        return Arc(_move(self.center, dx, dy), self.radius, _move(self.start, dx, dy),
+                   _move(self.end, dx, dy))
 
     def mirrored(self) -> "Arc":
         return Arc(_mirror(self.center), self.radius, _mirror(self.start), _mirror(self.end))

@@ -33,11 +33,7 @@ DEFAULT_ARC_TOLERANCE = 0.002   # mm: +- on arc radii and centres unless [tolera
 
 
 def _shift(prim, dy: float):
-    def s(p):
-        return (p[0], p[1] + dy)
-    if isinstance(prim, Arc):
-        return Arc(s(prim.center), prim.radius, s(prim.start), s(prim.end))
-    return Line(s(prim.start), s(prim.end))
+    return prim.translated(0.0, dy)
 
 
 def fs_right_flank(profile, r_m: float) -> list:

@@ -74,11 +74,7 @@ class Piece:
 
 
 def _shift(prim, dy: float):
-    def s(p):
-        return (p[0], p[1] + dy)
-    if isinstance(prim, Arc):
-        return Arc(s(prim.center), prim.radius, s(prim.start), s(prim.end))
-    return Line(s(prim.start), s(prim.end))
+    return prim.translated(0.0, dy)
 
 
 def fs_tooth_pieces(profile, r_m: float) -> list[Piece]:
