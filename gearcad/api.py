@@ -437,6 +437,12 @@ class DesignResult:
     check: CheckResult = field(repr=False, default=None)
 
 
+#: how a synthesised design is re-checked: the nominal section by the 2D engine, as the
+#: search judged it (the search does not yet vary the tooth along the face width, so the cup's
+#: coning is left to ``[modification]`` and to ``gearcad check`` of the written template)
+SYNTHESIS_CHECK = {"run_3d": False, "coning": False}
+
+
 def design(size: float, ratio: float, lobes: int = 2, *, model: str | None = None,
            objective=("load-sharing",), base=None, margin: float = 0.0, seed: int = 0,
            budget_evals: int = DESIGN_EVALS, budget_seconds: float = DESIGN_SECONDS,
@@ -478,7 +484,7 @@ def design(size: float, ratio: float, lobes: int = 2, *, model: str | None = Non
         claimed = "meshes" if row.get("valid") and row.get("slack_mesh", -1.0) >= 0 else \
             "interferes"
         try:
-            full = check(analyze(design_from_dict(template)))
+            full = check(analyze(design_from_dict(template)), **SYNTHESIS_CHECK)
         except GearcadError:
             continue
         chosen = (row, template, claimed, full)
@@ -492,7 +498,7 @@ def design(size: float, ratio: float, lobes: int = 2, *, model: str | None = Non
     if out_path is not None:
         paths = _write_design(out_path, template, req, result, row)
         # re-checked from the written file, as a user would
-        full = check(analyze(load_design(paths["toml"])))
+        full = check(analyze(load_design(paths["toml"])), **SYNTHESIS_CHECK)
     return DesignResult(
         name=req.name, template=template, objective=row.get("objective", math.nan),
         terms={k[5:]: v for k, v in row.items() if k.startswith("term_")},

@@ -91,8 +91,9 @@ def test_kernel_distance_to_the_cs_is_the_2d_clearance(built, reference_design, 
     m = (c2d > 1e-5) & (c2d < 5e-3)
     assert m.sum() >= 10
     assert np.max(np.abs(k[m] - c2d[m])) < 1e-5
-    # where the 2D check finds penetration, the solids touch
-    assert np.all(k[c2d < 0] == 0.0)
+    # where the 2D check finds penetration, the solids touch (the kernel's distance is zero to
+    # rounding: 1e-15 mm is seen)
+    assert np.all(k[c2d < 0] <= 1e-12)
 
 
 def test_cam_and_bearing_sit_in_the_deformed_bore(built):

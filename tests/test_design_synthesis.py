@@ -22,18 +22,20 @@ def _rechecked(path):
     d = load_design(path)
     assert abs(d.g1_report["tangency_residual"]) < 1e-9        # exactly G1
     assert abs(d.g1_report["bc_length_residual"]) < 1e-9
-    return gearcad.check(gearcad.analyze(d))
+    # the nominal section, as the synthesis judges it (gearcad.api.SYNTHESIS_CHECK)
+    return gearcad.check(gearcad.analyze(d), **gearcad.api.SYNTHESIS_CHECK)
 
 
 def test_synthesis_from_an_interfering_start_ends_meshing(tmp_path):
     # the reference tooth scaled to ratio 100 as the family scales it (given offsets), with a
-    # tolerance of 0.5 um: it interferes (about 0.86 um at tooth 49)
+    # tolerance of 0.03 um: it interferes (about 0.06 um)
     base = read_toml(REFERENCE)
-    base["check"] = {"allowed_penetration": 0.5}
+    base["check"] = {"allowed_penetration": 0.03}
     req = syn.make_request(base, 20, 100)
     start = copy.deepcopy(req.template)
     start["tooth"]["derive_offsets"] = False
-    assert not gearcad.check(gearcad.analyze(design_from_dict(start))).meshes
+    assert not gearcad.check(gearcad.analyze(design_from_dict(start)),
+                             **gearcad.api.SYNTHESIS_CHECK).meshes
     r = gearcad.design(size=20, ratio=100, base=base, budget_evals=6, seed=3,
                        out=tmp_path / "hd20-i100.toml")
     assert r.meshes and r.claimed == "meshes" and r.slacks["mesh"] >= 0
