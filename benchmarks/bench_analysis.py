@@ -100,6 +100,7 @@ def old_conjugate(rev: str):
     src = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:gearcad/core/conjugate.py"],
                          check=True, capture_output=True, text=True).stdout
     mod = types.ModuleType("conjugate_before")
+    sys.modules[mod.__name__] = mod          # dataclasses look their module up there
     exec(compile(src, "conjugate_before.py", "exec"), mod.__dict__)
     return mod
 

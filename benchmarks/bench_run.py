@@ -80,7 +80,7 @@ def run_process(cmd, env=None, cwd=None) -> tuple[float, float]:
                        stderr=subprocess.PIPE, text=True)
     dt = time.perf_counter() - t
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if p.returncode != 0:
+    if p.returncode not in (0, 3):             # 3: done, the set interferes
         raise SystemExit(f"{' '.join(map(str, cmd))}: exit {p.returncode}\n{p.stderr[-2000:]}")
     return dt, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
