@@ -28,6 +28,11 @@ def plot_history(path, evals, scores, feasible, title: str, pareto=None, names=N
         best = np.minimum.accumulate(np.where(ok, scores, np.inf))
         m = np.isfinite(best)
         ax.step(evals[m], best[m], where="post", color="C0", label="best so far")
+        if m.any():                   # the best design, also where one candidate is all there is
+            k = int(np.flatnonzero(m)[-1])
+            ax.plot(evals[k], best[k], "o", color="C0", ms=6)
+            ax.annotate(f"best {best[k]:.4g}", (evals[k], best[k]), textcoords="offset points",
+                        xytext=(6, 6), fontsize=8, color="C0")
     ax.set_xlabel("evaluations")
     ax.set_ylabel("objective (minimised)")
     ax.set_title(f"{title}: {int(ok.sum())} of {len(evals)} candidates feasible", fontsize=10)
