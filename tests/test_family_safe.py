@@ -26,6 +26,22 @@ FAST = ["--skip-build", "--skip-check", "--samples", "201"]
 MEMBERS = ("a", "b", "c")
 
 
+def _interrupt_when(proc, ready, limit: float, poll: float = 0.05, settle: float = 0.0) -> str:
+    """Ctrl-C to ``proc`` once ``ready()`` holds (within ``limit`` s, the process still
+    running), ``settle`` s later; its stderr. The process is killed if it outlives the test."""
+    try:
+        deadline = time.monotonic() + limit
+        while not ready():
+            assert proc.poll() is None, proc.communicate()
+            assert time.monotonic() < deadline
+            time.sleep(poll)
+        time.sleep(settle)
+        proc.send_signal(signal.SIGINT)
+        return proc.communicate(timeout=120)[1]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
 def _family(tmp_path: Path, reference_path: Path, members=MEMBERS) -> Path:
     p = tmp_path / "fam.toml"
     p.write_text(f'[family]\nname = "fam"\nbase = "{reference_path.as_posix()}"\n'
@@ -98,22 +114,12 @@ def test_an_interrupted_rerun_keeps_every_member_not_yet_replaced(finished):
     proc = subprocess.Popen(_cmd(fam, out, "--skip-build", "--skip-check", "--samples", "211",
                                  "--jobs", "1"),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 240
-        while True:
-            assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() < deadline
-            try:
-                if _record_hash(root / "a") != old["a"]:
-                    break
-            except (OSError, ValueError):
-                pass                     # being replaced right now
-            time.sleep(0.02)
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    def a_replaced():
+        try:
+            return _record_hash(root / "a") != old["a"]
+        except (OSError, ValueError):
+            return False                 # being replaced right now
+    err = _interrupt_when(proc, a_replaced, 240, poll=0.02)
     assert proc.returncode == 130, err
     replaced = [m for m in MEMBERS if _record_hash(root / m) != old[m]]
     assert replaced[0] == "a" and "c" not in replaced
@@ -189,18 +195,8 @@ def test_ctrl_c_stops_the_members_running_on_a_cluster(tmp_path, reference_path,
     proc = subprocess.Popen(_cmd(fam, out, "--skip-build", "--no-3d", "--samples", "201",
                                  "--angles", "181", "--scheduler", scheduler),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 120
-        while len(_member_processes()) < 2:      # both members run on the worker
-            assert proc.poll() is None, proc.communicate()
-            assert time.monotonic() < deadline
-            time.sleep(0.05)
-        time.sleep(0.5)
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+    # both members run on the worker
+    err = _interrupt_when(proc, lambda: len(_member_processes()) >= 2, 120, settle=0.5)
     assert proc.returncode == 130, err
     t0 = time.monotonic()
     while _member_processes() and time.monotonic() - t0 < 10:

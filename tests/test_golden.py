@@ -23,16 +23,22 @@ from gearcad.checks.coning import coning_check, coning_factors
 README = Path(__file__).resolve().parents[1] / "README.md"
 
 
-def readme_table() -> dict[str, tuple[str, str]]:
-    """``{figure: (value, truth)}`` of the table between the golden markers."""
+def readme_rows(marker: str = "golden") -> dict[str, tuple[str, str]]:
+    """``{figure: (second cell, third cell)}`` of the README table between the ``marker``
+    start and end comments."""
     text = README.read_text(encoding="utf-8")
-    block = text.split("<!-- golden:start -->")[1].split("<!-- golden:end -->")[0]
+    block = text.split(f"<!-- {marker}:start -->")[1].split(f"<!-- {marker}:end -->")[0]
     rows = {}
     for line in block.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         if len(cells) == 3 and not set(cells[0]) <= set("-: ") and cells[0] != "figure":
             rows[cells[0]] = (cells[1], cells[2])
     return rows
+
+
+def readme_table() -> dict[str, tuple[str, str]]:
+    """``{figure: (value, truth)}`` of the reference design's table."""
+    return readme_rows("golden")
 
 
 @pytest.fixture(scope="module")
@@ -123,14 +129,8 @@ def test_cs_tip_circle_matches_the_published_study(figures):
 
 
 def load_table() -> dict[str, str]:
-    text = README.read_text(encoding="utf-8")
-    block = text.split("<!-- golden-load:start -->")[1].split("<!-- golden-load:end -->")[0]
-    rows = {}
-    for line in block.splitlines():
-        cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if len(cells) == 3 and not set(cells[0]) <= set("-: ") and cells[0] != "figure":
-            rows[cells[0]] = cells[1]
-    return rows
+    """``{figure: gearcad's value}`` of the loaded-behaviour table."""
+    return {k: v[0] for k, v in readme_rows("golden-load").items()}
 
 
 def test_the_loaded_table_reads_as_gearcad_load_computes_it(exact_analysis):

@@ -16,7 +16,6 @@ numpy only.
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 
 import numpy as np
@@ -185,7 +184,6 @@ def axial_table(design, cs, mod: Modification, levels: int = LEVELS, angles: int
 def modification_record(design, cs, mod: Modification, how: dict, table: list[dict]) -> dict:
     """What ``design.json`` and the check report state: the modification in numbers a drawing
     can carry (um, um/mm, degrees), the residual clearance per section and the margin."""
-    nominal_tip = None
     rec = mod.as_dict()
     if how:
         rec["auto"] = {"target_min_clearance_um": how["target"] / UM,
@@ -195,12 +193,11 @@ def modification_record(design, cs, mod: Modification, how: dict, table: list[di
     rec["sections"] = table
     if table:
         rec["margin_um"] = min(r["min_clearance_um"] for r in table)
-    del nominal_tip
     return rec
 
 
 __all__ = ["ModifiedEngine", "auto_law", "axial_table", "modification_record", "resolved",
-           "section_clearance", "section_engine", "math"]
+           "section_clearance", "section_engine"]
 
 
 _RESOLVED: dict = {}

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gearcad.checks.clearance import ClearanceEngine, sweep, tooth_period, tooth_phi
+from gearcad.checks.clearance import ClearanceEngine, sweep, tooth_period
 from gearcad.core.kinematics import make_kinematics
 
 
@@ -36,10 +36,11 @@ def gap_map(analysis, angles: int = 24, reach: float = 0.03) -> GapMap:
     engine = ClearanceEngine(analysis.profile, analysis.cs, make_kinematics(d, "exact"))
     sw = sweep(engine, angles)
     teeth = sw.teeth
-    cls, inv = np.unique(teeth % tooth_period(d), return_inverse=True)
-    phi_c = engine.reduce(tooth_phi(d, cls, sw.theta))
-    c_r, c_l = engine.clearance(phi_c)
-    near = np.minimum(c_r, c_l) < reach
+    # one tooth of each class that stands at the same place of the lobe pattern: the sweep
+    # shares its clearances within the class, and so do the gaps
+    _, rep, inv = np.unique(teeth % tooth_period(d), return_index=True, return_inverse=True)
+    phi_c = sw.phi[rep]
+    near = np.minimum(sw.right[rep], sw.left[rep]) < reach
     g_r = np.full(phi_c.shape, np.inf)
     g_l = np.full(phi_c.shape, np.inf)
     if near.any():

@@ -207,7 +207,6 @@ def clear_distance(f: np.ndarray, c: np.ndarray, K: int = 8) -> tuple:
     maybe_cross = (low <= 0).any(axis=(1, 2))
     keep = low <= best_up[:, None, None]
     bi, ii, jj = np.nonzero(keep & ~maybe_cross[:, None, None])
-    B = f.shape[0]
     dist = np.where(maybe_cross, np.maximum(low.min(axis=(1, 2)), 0.0), np.inf)
     if bi.size:
         Kf = int(np.max(np.diff(fs)))

@@ -146,8 +146,7 @@ def modification_of(design: Design) -> Modification:
     sec = (design.parts or {}).get("modification") or {}
     if not sec:
         return Modification()
-    b, L = flexspline_axial(design)
-    mid = L - b / 2
+    b, _ = flexspline_axial(design)
     nominal_z = b / 2     # the coning model's nominal w0 acts mid-face
     law = AxialLaw(shape="crowned" if sec.get("axial") == "crowned" else "linear",
                    shift_front=sec.get("shift_front", 0.0) * UM,
@@ -155,7 +154,6 @@ def modification_of(design: Design) -> Modification:
                    thinning_front=sec.get("thinning_front", 0.0) * UM,
                    thinning_rear=sec.get("thinning_rear", 0.0) * UM,
                    zeta_front=nominal_z, zeta_rear=b - nominal_z)
-    del mid
     mod = Modification(backlash_allowance=sec.get("backlash_allowance", 0.0) * UM,
                        tip_relief=sec.get("tip_relief", 0.0) * UM,
                        tip_relief_length=sec.get("tip_relief_length", 0.0) * UM,
@@ -203,7 +201,6 @@ def tooth_problem(module: float, tooth: ToothParams) -> str | None:
 def validate(design: Design, mod: Modification) -> None:
     """One-line errors naming the key and the limit."""
     th, m = design.tooth, design.module
-    nominal = ToothProfile.from_params(th, m)
     if mod.tip_relief or mod.tip_relief_length:
         if not (mod.tip_relief > 0 and mod.tip_relief_length > 0):
             raise DesignError("modification.tip_relief and tip_relief_length: give both > 0 "
@@ -231,7 +228,6 @@ def validate(design: Design, mod: Modification) -> None:
             if mod.tip_relief >= limit:
                 raise DesignError(f"modification.tip_relief = {mod.tip_relief / UM:g} um: must "
                                   f"be below {limit / UM:.1f} um (half the tip width)")
-    del nominal
 
 
 def _relief_amount_limit(prof: ToothProfile) -> float:
