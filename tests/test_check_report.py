@@ -96,3 +96,31 @@ def test_bad_input_is_one_line_exit_2(argv, needle, reference_path, tmp_path, ca
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and needle in err
     assert not any(tmp_path.iterdir())
+
+
+def test_report_shows_the_tooth_data_of_tooth_data_json(report, exact_analysis):
+    """The report's tooth-data table holds the numbers of ``tooth_data.json`` (the same
+    record, written by ``gearcad build --formats drawing``) at the precision it prints."""
+    import re
+
+    from gearcad.core.tooth_data import tooth_data
+
+    d = Path(report["paths"]["dir"])
+    data = json.loads((d / "report.json").read_text())
+    td = tooth_data(exact_analysis)
+    assert data["tooth_data"]["flexspline"]["measurement_over_balls_mm"] == pytest.approx(
+        td["flexspline"]["measurement_over_balls_mm"], abs=1e-12)
+    page = (d / "report.html").read_text(encoding="utf-8")
+    i = page.index("Tooth data and inspection dimensions")
+    table = page[i:page.index("</table>", i)]
+    rows = dict(re.findall(r"<tr><td>([^<]*)</td><td>([^<]*)</td><td>[^<]*</td></tr>", table))
+    fs, cs = td["flexspline"], td["circular_spline"]
+    over = "measurement over balls (FS) / between balls (CS) [mm]"
+    assert float(rows[over]) == pytest.approx(fs["measurement_over_balls_mm"], abs=5e-5)
+    assert float(rows["ball diameter [mm]"]) == pytest.approx(fs["ball_diameter_mm"], abs=5e-5)
+    cells = re.findall(r"<tr><td>([^<]*)</td><td>([^<]*)</td><td>([^<]*)</td></tr>", table)
+    cs_rows = {a: c for a, _, c in cells}
+    assert float(cs_rows[over]) == pytest.approx(cs["measurement_between_balls_mm"], abs=5e-5)
+    assert int(cs_rows["teeth"]) == cs["teeth"] == 162
+    assert float(cs_rows["root diameter [mm]"]) == pytest.approx(cs["root_diameter_mm"],
+                                                                 abs=5e-5)

@@ -101,6 +101,12 @@ def penetration_tolerance(analysis, allowed: float | None = None) -> tuple[float
                              f"allowed_penetration = {um:g} um)")
         return allowed, f"the tolerance {um:g} um set by [check] allowed_penetration = {um:g} um"
     tol = analysis.flank_deviation + RESOLUTION
+    if analysis.design.parts.get("circular_spline", {}).get("exact_spline"):
+        # the 2D engine sweeps the fitted arcs; the tolerance stays theirs, so that its
+        # sections and the mesh check of the spline flank are judged alike
+        return tol, (f"the tolerance {tol * 1e3:.3f} um (the fitted CS arcs the 2D engine "
+                     f"sweeps, from the exact conjugate; the CS is built with spline flanks "
+                     f"{analysis.cs.spline_deviation * 1e3:.4f} um from it)")
     return tol, (f"the tolerance {tol * 1e3:.3f} um (the CS flank as built, from the exact "
                  f"conjugate)")
 
@@ -375,8 +381,10 @@ def summary_section(ctx: CheckContext) -> dict:
         "min_clearance": c_min, "max_penetration": pen,
         "design_min_clearance": float(both.min()),
         "penetration_tolerance": r.tolerance,
-        "penetration_tolerance_why": (r.tolerance_text if ctx.settings.allowed_penetration
-                                      is not None else TOLERANCE_RULE.split(";")[0]),
+        "penetration_tolerance_why": (
+            r.tolerance_text if ctx.settings.allowed_penetration is not None
+            or ctx.design.parts.get("circular_spline", {}).get("exact_spline")
+            else TOLERANCE_RULE.split(";")[0]),
         "worst": {**w, "section": section, "source": worst_row["source"]},
         "design_worst": nominal,
         "interfering_pairs": int((sw.right < 0).sum() + (sw.left < 0).sum()),
@@ -480,6 +488,8 @@ def report_dict(ctx: CheckContext) -> dict:
     }
     if contact is not None:
         report["contact"] = contact
+    from gearcad.core.tooth_data import tooth_data
+    report["tooth_data"] = tooth_data(ctx.analysis)
     parts = res.get("parts")
     if parts is not None:
         pc = parts["check"]

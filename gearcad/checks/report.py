@@ -644,6 +644,10 @@ def _detail_sections(report: dict) -> list[str]:
                           "yes" if r.get("disagrees") else "no"] for r in rows])
         parts.append(_details("The face width: smallest clearance per section (2D engine and "
                               "mesh check of the built parts)", inner))
+    td = report.get("tooth_data")
+    if td:
+        parts.append(_details("Tooth data and inspection dimensions (as in tooth_data.json)",
+                              tooth_data_table(td)))
     m3 = report.get("mesh_3d")
     if m3:
         st = s.get("mesh_3d")
@@ -651,6 +655,55 @@ def _detail_sections(report: dict) -> list[str]:
         parts.append(_details("3D confirmation (trimesh + python-fcl) and the 2D/3D comparison",
                               inner + mesh_3d_section(m3)))
     return parts
+
+
+#: the rows of the tooth-data table: (label, key in each part's record, mm or plain)
+TOOTH_DATA_ROWS = (
+    ("module [mm]", "module_mm"), ("teeth", "teeth"),
+    ("circular pitch [mm]", "circular_pitch_mm"), ("pitch diameter [mm]", "pitch_diameter_mm"),
+    ("tip diameter [mm]", "tip_diameter_mm"), ("root diameter [mm]", "root_diameter_mm"),
+    ("tooth thickness at the pitch circle, arc [mm]", "tooth_thickness_arc_mm"),
+    ("tooth thickness at the pitch circle, chordal [mm]", "tooth_thickness_chordal_mm"),
+    ("space width at the pitch circle, arc [mm]", "space_width_arc_mm"),
+    ("ball diameter [mm]", "ball_diameter_mm"),
+    ("measurement over balls (FS) / between balls (CS) [mm]", None),
+)
+
+
+def _td_value(rec: dict, key):
+    if key is None:
+        v = rec.get("measurement_over_balls_mm", rec.get("measurement_between_balls_mm"))
+    else:
+        v = rec.get(key)
+    if v is None:
+        return "&ndash;"
+    return str(v) if isinstance(v, int) else f"{v:.4f}"
+
+
+def _arc_text(arc: dict | None) -> str:
+    if not arc:
+        return "&ndash;"
+    c = arc["center_mm"]
+    return (f"R {arc['radius_mm']:.4f} &plusmn; {arc['tolerance_mm'] * 1e3:.1f} {MU}, "
+            f"centre ({c[0]:.4f}, {c[1]:.4f})")
+
+
+def tooth_data_table(td: dict) -> str:
+    """The FS and CS tooth data side by side: the dimensions a shop inspects, with the arc
+    radii and centres of each flank (gear frame, mm) and the measurement over (FS) or
+    between (CS) two balls."""
+    fs, cs = td["flexspline"], td["circular_spline"]
+    rows = [[html.escape(label), _td_value(fs, key), _td_value(cs, key)]
+            for label, key in TOOTH_DATA_ROWS]
+    rows.append(["convex arc (FS tooth tip side / CS flank near the tip)",
+                 _arc_text(fs.get("convex_arc")), _arc_text(cs.get("convex_arc"))])
+    rows.append(["concave arc (FS root side / CS flank near the root)",
+                 _arc_text(fs.get("concave_arc")), _arc_text(cs.get("concave_arc"))])
+    dev = cs.get("flank_deviation_mm")
+    note = (f"<p>Centres in the gear frame (tooth or tooth space 0 on +y, right flank). The CS "
+            f"flank as built is {dev * 1e3:.3f} {MU} from the exact conjugate"
+            f" ({html.escape(str(cs.get('flank_join', '')))}).</p>" if dev is not None else "")
+    return note + _table(["quantity", "flexspline", "circular spline"], rows, "tooth-data")
 
 
 FIGURE_TITLES = {

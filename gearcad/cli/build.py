@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import time
-from dataclasses import replace
 
 from gearcad.cli import count, positive
 from gearcad.files import outputs
@@ -48,12 +47,9 @@ def _analysis(design, args, t0):
 def run(args) -> int:
     t = time.perf_counter()
     formats = _formats(args.formats)
-    design = load_design(args.template, derive_offsets=True if args.derive_offsets else None)
+    design = load_design(args.template, derive_offsets=True if args.derive_offsets else None,
+                         exact_spline=True if args.exact_spline else None)
     outputs.design_path(outputs.resolve_root(args.out), design.name)   # before any work
-    if args.exact_spline:
-        parts = {k: dict(v) for k, v in design.parts.items()}
-        parts.setdefault("circular_spline", {})["exact_spline"] = True
-        design = replace(design, parts=parts)
     with outputs.design_output(args.out, design.name) as out_dir:
         if not args.assembled:
             # the worker loads the CAD kernel while this process analyses

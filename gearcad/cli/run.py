@@ -29,6 +29,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_pipeline_arguments(p, angles_default=None)
     p.add_argument("--derive-offsets", action="store_true",
                    help="derive lf and Xf so that the profile is exactly G1")
+    p.add_argument("--exact-spline", action="store_true",
+                   help="CS flanks as splines through the exact conjugate points "
+                        "(circular_spline.exact_spline = true); the mesh check reads them")
     p.epilog = EXIT_NOTE
 
 
@@ -39,7 +42,8 @@ def steps_from_args(args) -> tuple[str, ...]:
 
 def run(args) -> int:
     t0 = time.perf_counter()
-    design = load_design(args.template, derive_offsets=True if args.derive_offsets else None)
+    design = load_design(args.template, derive_offsets=True if args.derive_offsets else None,
+                         exact_spline=True if args.exact_spline else None)
     formats = tuple(f.strip() for f in args.formats.split(",") if f.strip())
     with outputs.design_output(args.out, design.name) as out_dir:
         result = run_job(design, out_dir, args.principle, args.samples, formats, args.angles,

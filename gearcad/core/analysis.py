@@ -195,7 +195,8 @@ def analyze(design: Design, principle: str = "exact", theory: str = "envelope",
     concave_m &= contact
     convex_m &= contact
     cs = build_cs_flank(roots.xy[concave_m], roots.xy[convex_m], roots.xy[contact], root_radius,
-                        tip_radius, fs_tip, fs_root, design.z2, design.max_arc_gap)
+                        tip_radius, fs_tip, fs_root, design.z2, design.max_arc_gap,
+                        exact_origin=(10 * roots.branch + roots.segment)[contact])
     t3 = time.perf_counter()
     return ConjugateAnalysis(design=design, principle=principle, theory=theory, profile=profile,
                              kinematics=kin, roots=roots, cover=cover, contact=contact,

@@ -28,7 +28,9 @@ import numpy as np
 
 from gearcad.core.errors import DesignError, SolveError
 from gearcad.core.fitting import CircleFit, fit_circle
-from gearcad.core.geometry2d import Arc, Line, mirror_chain, rotate_chain
+from gearcad.core.flank_spline import fit_flank_spline
+from gearcad.core.geometry2d import (Arc, Line, circle_circle, line_meets_radius, mirror_chain,
+                                     nearest_point, rotate_chain)
 
 MAX_ARC_GAP = 1e-2    # mm: default limit on the miss between the two fitted arcs. The arcs
 #                       are extrapolated beyond their points into the transition zone, so
@@ -58,6 +60,9 @@ class CSFlank:
     exact_points: np.ndarray      # contact points ordered from the root circle to the tip circle
     z2: int
     notes: tuple = ()             # what the construction had to decide (shown as warnings)
+    #: per exact point, which FS tooth segment and conjugate branch it comes from (an integer
+    #: code; consecutive points with different codes straddle a curvature jump of the flank)
+    exact_origin: np.ndarray | None = None
 
     @cached_property
     def flank_deviation(self) -> float:
@@ -67,6 +72,21 @@ class CSFlank:
         default tolerance."""
         return float(np.max(np.min([p.distance(self.exact_points) for p in self.flank_chain()],
                                    axis=0)))
+
+    @cached_property
+    def _spline_fit(self):
+        return fit_flank_spline(self)
+
+    @property
+    def spline(self):
+        """The exact-spline flank (:mod:`gearcad.core.flank_spline`), root circle -> tip
+        circle, the flank that ``circular_spline.exact_spline = true`` builds."""
+        return self._spline_fit[0]
+
+    @property
+    def spline_deviation(self) -> float:
+        """Largest distance of the exact contact points from :attr:`spline`, mm."""
+        return self._spline_fit[1]
 
     @property
     def warnings(self) -> list[str]:
@@ -123,29 +143,8 @@ class CSFlank:
         return d
 
 
-def circle_circle(c1, r1, c2, r2):
-    """Intersections of two circles (0 or 2 points)."""
-    c1, c2 = np.asarray(c1, float), np.asarray(c2, float)
-    d = float(np.hypot(*(c2 - c1)))
-    if d == 0 or d > r1 + r2 or d < abs(r1 - r2):
-        return []
-    a = (r1 * r1 - r2 * r2 + d * d) / (2 * d)
-    h = math.sqrt(max(r1 * r1 - a * a, 0.0))
-    u = (c2 - c1) / d
-    base = c1 + a * u
-    perp = np.array([-u[1], u[0]])
-    return [base + h * perp, base - h * perp]
-
-
-def _nearest(points, target):
-    target = np.asarray(target, float)
-    if not points:
-        return None
-    return min(points, key=lambda p: float(np.hypot(*(p - target))))
-
-
 def _arc_meets_radius(fit: CircleFit, radius: float, near, what: str):
-    p = _nearest(circle_circle((0.0, 0.0), radius, fit.center, fit.radius), near)
+    p = nearest_point(circle_circle((0.0, 0.0), radius, fit.center, fit.radius), near)
     if p is None:
         raise SolveError(f"{what}: the fitted arc (centre {fit.center}, radius {fit.radius:.5f})"
                          f" never reaches radius {radius:.5f} mm")
@@ -157,18 +156,6 @@ def _joinable(c1: CircleFit, c2: CircleFit) -> bool:
     flank turns from the concave to the convex arc); neither when one holds the other."""
     d = float(np.hypot(*(np.asarray(c2.center) - np.asarray(c1.center))))
     return d >= abs(c1.radius - c2.radius)
-
-
-def _line_meets_radius(a, b, radius):
-    """The point of the line a -> b (extended) at ``radius`` from the origin, nearest b."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    d = b - a
-    # |a + u d| = radius
-    A, B, C = float(d @ d), 2 * float(a @ d), float(a @ a) - radius * radius
-    disc = math.sqrt(max(B * B - 4 * A * C, 0.0))
-    us = [(-B - disc) / (2 * A), (-B + disc) / (2 * A)]
-    u = min(us, key=lambda v: abs(v - 1.0))
-    return a + u * d
 
 
 def _internal_tangent(c1: CircleFit, c2: CircleFit, near):
@@ -196,7 +183,7 @@ def _internal_tangent(c1: CircleFit, c2: CircleFit, near):
 
 def build_cs_flank(concave_pts, convex_pts, exact_pts, root_radius, tip_radius,
                    fs_tip_path_radius, fs_root_path_radius, z2,
-                   max_gap: float = MAX_ARC_GAP) -> CSFlank:
+                   max_gap: float = MAX_ARC_GAP, exact_origin=None) -> CSFlank:
     concave = fit_circle(concave_pts, "CS concave flank")
     convex = fit_circle(convex_pts, "CS convex flank") if len(convex_pts) >= 3 else None
     notes = []
@@ -219,7 +206,7 @@ def build_cs_flank(concave_pts, convex_pts, exact_pts, root_radius, tip_radius,
         low_cc = concave_pts[np.argmin(np.hypot(*concave_pts.T))]
         high_cv = convex_pts[np.argmax(np.hypot(*convex_pts.T))]
         mid = 0.5 * (low_cc + high_cv)
-        cross = _nearest(circle_circle(concave.center, concave.radius, convex.center,
+        cross = nearest_point(circle_circle(concave.center, concave.radius, convex.center,
                                        convex.radius), mid)
         if cross is not None and abs(np.hypot(*cross) - np.hypot(*mid)) < 0.2:
             p_end = p_start = cross
@@ -241,7 +228,7 @@ def build_cs_flank(concave_pts, convex_pts, exact_pts, root_radius, tip_radius,
                                           "CS concave flank at the tip circle")
                 p_end = p_tip
             else:
-                p_tip = _line_meets_radius(p_end, p_start, tip_radius)
+                p_tip = line_meets_radius(p_end, p_start, tip_radius)
                 kind = "common tangent to the tip circle"
             p_start = p_tip
         else:
@@ -254,4 +241,5 @@ def build_cs_flank(concave_pts, convex_pts, exact_pts, root_radius, tip_radius,
                    fs_root_path_radius=float(fs_root_path_radius), p_root=tp(p_root),
                    p_concave_end=tp(p_end), p_convex_start=tp(p_start), p_tip=tp(p_tip),
                    gap=gap, gap_kind=kind, exact_points=exact_pts[order], z2=z2,
-                   notes=tuple(notes))
+                   notes=tuple(notes),
+                   exact_origin=None if exact_origin is None else np.asarray(exact_origin)[order])

@@ -70,6 +70,39 @@ def arc_distance(px, py, cx, cy, r, start_dir, end_dir, sweep_sign):
     return np.where(on, radial, ends)
 
 
+def circle_circle(c1, r1, c2, r2):
+    """Intersections of two circles (0 or 2 points)."""
+    c1, c2 = np.asarray(c1, float), np.asarray(c2, float)
+    d = float(np.hypot(*(c2 - c1)))
+    if d == 0 or d > r1 + r2 or d < abs(r1 - r2):
+        return []
+    a = (r1 * r1 - r2 * r2 + d * d) / (2 * d)
+    h = math.sqrt(max(r1 * r1 - a * a, 0.0))
+    u = (c2 - c1) / d
+    base = c1 + a * u
+    perp = np.array([-u[1], u[0]])
+    return [base + h * perp, base - h * perp]
+
+
+def nearest_point(points, target):
+    target = np.asarray(target, float)
+    if not points:
+        return None
+    return min(points, key=lambda p: float(np.hypot(*(p - target))))
+
+
+def line_meets_radius(a, b, radius):
+    """The point of the line a -> b (extended) at ``radius`` from the origin, nearest b."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    d = b - a
+    # |a + u d| = radius
+    A, B, C = float(d @ d), 2 * float(a @ d), float(a @ a) - radius * radius
+    disc = math.sqrt(max(B * B - 4 * A * C, 0.0))
+    us = [(-B - disc) / (2 * A), (-B + disc) / (2 * A)]
+    u = min(us, key=lambda v: abs(v - 1.0))
+    return a + u * d
+
+
 def _rot(p, angle: float) -> Point:
     x, y = rotate(float(p[0]), float(p[1]), angle)
     return (float(x), float(y))

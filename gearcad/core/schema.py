@@ -171,8 +171,8 @@ PART_SECTIONS: dict[str, dict[str, Key]] = {
         "bolt_hole_diameter": Key(float, **_P,
                                   doc="mm (default 0.35 * (outer radius - root radius))"),
         "exact_spline": Key(bool, required=False, default=False,
-                            doc="true: CS flanks as splines through the exact conjugate points "
-                                "instead of the fitted arcs (for comparison)"),
+                            doc="true: each CS flank one B-spline fitted to the exact conjugate "
+                                "points (a few nm from them) instead of the fitted arcs"),
     },
     "wave_generator": {
         "width": Key(float, **_P, doc="axial width of cam and bearing, mm (default: FS face "

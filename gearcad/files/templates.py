@@ -64,6 +64,14 @@ def read_toml(path: str | Path, what: str = "template") -> dict:
 
 
 
-def load_design(path: str | Path, derive_offsets: bool | None = None) -> Design:
-    """Read and validate a TOML template. Raises DesignError with a one-line message."""
-    return design_from_dict(read_toml(path), source=str(path), derive_offsets=derive_offsets)
+def load_design(path: str | Path, derive_offsets: bool | None = None,
+                exact_spline: bool | None = None) -> Design:
+    """Read and validate a TOML template. Raises DesignError with a one-line message.
+    ``derive_offsets`` and ``exact_spline``, where given, stand for ``tooth.derive_offsets``
+    and ``circular_spline.exact_spline`` (the command-line flags of the same names)."""
+    raw = read_toml(path)
+    if exact_spline is not None:
+        cs = raw.get("circular_spline")
+        raw["circular_spline"] = {**(cs if isinstance(cs, dict) else {}),
+                                  "exact_spline": bool(exact_spline)}
+    return design_from_dict(raw, source=str(path), derive_offsets=derive_offsets)

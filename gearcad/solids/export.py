@@ -143,6 +143,12 @@ def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
         p = IMeshTools_Parameters()
         p.Deflection = deflection
         p.Angle = angular
+        if not interior:
+            # a spline extrusion is still split along its spline by the NURBS range splitter
+            # under the interior deflection; along the axis it is straight, and across it the
+            # boundary nodes already hold the chord error: the interior gets the coarse one
+            p.DeflectionInterior = max(deflection, coarse)
+            p.AngleInterior = 0.5
         p.Relative = False
         p.InParallel = pool_allowed()    # faces meshed on all cores
         p.MeshAlgo = algo
@@ -183,8 +189,90 @@ def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
                                      Message_ProgressRange())
         BRepMesh_IncrementalMesh(shape, params(coarse, algo), Message_ProgressRange())
         if _all_faces_meshed(shape):
+            for f in fine_ruled:
+                strip_triangulate(f)
             return
     raise BuildError("the tessellation left a face without triangles")
+
+
+def strip_triangulate(face) -> None:
+    """Replace the triangulation of a straight extrusion (a spline flank) by a strip between
+    the nodes of its two profile edges: each triangle spans one chord of one profile and a
+    node of the other, so it lies on the face to the profiles' chord error. (BRepMesh's
+    NURBS splitter puts interior nodes on such a face and joins them to boundary nodes across
+    several chords.) The profile edges keep their nodes, so the neighbouring faces still
+    share them: the mesh stays watertight."""
+    from OCP.BRep import BRep_Builder, BRep_Tool
+    from OCP.Poly import Poly_PolygonOnTriangulation, Poly_Triangle, Poly_Triangulation
+    from OCP.TopAbs import TopAbs_EDGE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopLoc import TopLoc_Location
+    from OCP.TopoDS import TopoDS
+
+    loc = TopLoc_Location()
+    tri = BRep_Tool.Triangulation_s(face, loc)
+    if tri is None or not tri.HasUVNodes():
+        return
+    edges = []
+    ex = TopExp_Explorer(face, TopAbs_EDGE)
+    while ex.More():
+        e = TopoDS.Edge(ex.Current())
+        ex.Next()
+        pol = BRep_Tool.PolygonOnTriangulation_s(e, tri, loc)
+        if pol is None:
+            return
+        idx = [pol.Node(i) for i in range(1, pol.NbNodes() + 1)]
+        uv = np.array([(tri.UVNode(i).X(), tri.UVNode(i).Y()) for i in idx])
+        edges.append((e, pol, idx, uv))
+    # the profiles run along u (the spline), the straight edges along v (the axis)
+    profiles = sorted(edges, key=lambda t: -len(t[2]))[:2]
+    if len(profiles) < 2 or len(profiles[1][2]) < 3:
+        return
+    lo, hi = sorted(profiles, key=lambda t: t[3][:, 1].mean())
+    if np.ptp(lo[3][:, 1]) > 1e-9 * (1 + abs(lo[3][0, 1])) or \
+            np.ptp(hi[3][:, 1]) > 1e-9 * (1 + abs(hi[3][0, 1])):
+        return                                  # not an extrusion's profile pair
+    nodes, uvs, remap = [], [], {}
+    for _, _, idx, uv in (lo, hi):
+        for i, q in zip(idx, uv):
+            if i not in remap:
+                remap[i] = len(nodes) + 1
+                nodes.append(tri.Node(i))
+                uvs.append(q)
+    b = sorted(set(remap[i] for i in lo[2]), key=lambda k: uvs[k - 1][0])
+    t = sorted(set(remap[i] for i in hi[2]), key=lambda k: uvs[k - 1][0])
+    out = []
+    i = j = 0
+    while i < len(b) - 1 or j < len(t) - 1:
+        if j == len(t) - 1 or (i < len(b) - 1 and uvs[b[i + 1] - 1][0] <= uvs[t[j + 1] - 1][0]):
+            out.append((b[i], b[i + 1], t[j]))
+            i += 1
+        else:
+            out.append((b[i], t[j + 1], t[j]))
+            j += 1
+    from OCP.gp import gp_Pnt2d
+
+    new = Poly_Triangulation(len(nodes), len(out), True)
+    for k, (p, q) in enumerate(zip(nodes, uvs), start=1):
+        new.SetNode(k, p)
+        new.SetUVNode(k, gp_Pnt2d(float(q[0]), float(q[1])))
+    for k, (n1, n2, n3) in enumerate(out, start=1):
+        new.SetTriangle(k, Poly_Triangle(n1, n2, n3))
+    bld = BRep_Builder()
+    polys = []
+    for e, pol, idx, _ in edges:
+        if not all(i in remap for i in idx):
+            return                       # a straight edge with nodes of its own: leave it
+        np_ = Poly_PolygonOnTriangulation(len(idx), pol.HasParameters())
+        for k, i in enumerate(idx, start=1):
+            np_.SetNode(k, remap[i])
+            if pol.HasParameters():
+                np_.SetParameter(k, pol.Parameter(k))
+        polys.append((e, np_))
+    bld.UpdateFace(face, new)
+    for e, np_ in polys:
+        bld.UpdateEdge(e, np_, new, loc)
+
 
 
 def _all_faces_meshed(shape) -> bool:
@@ -299,7 +387,7 @@ def offset_chain(prims, offset: float) -> list:
     (into the region a clockwise contour encloses). Tangent joints stay joined; at a corner
     where the offset pieces part, an arc about the corner joins them (the wire rolls round it);
     where they cross (two arcs), both are trimmed to the crossing nearest the corner."""
-    from gearcad.core.cs_flank import circle_circle
+    from gearcad.core.geometry2d import circle_circle
 
     if offset == 0:
         return list(prims)

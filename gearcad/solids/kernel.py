@@ -20,26 +20,30 @@ from OCP.BRepCheck import BRepCheck_Analyzer
 from OCP.BRepGProp import BRepGProp
 from OCP.BRepPrimAPI import BRepPrimAPI_MakeCylinder, BRepPrimAPI_MakePrism, BRepPrimAPI_MakeRevol
 from OCP.GC import GC_MakeArcOfCircle
-from OCP.Geom import Geom_Circle
-from OCP.GeomAPI import GeomAPI_Interpolate
+from OCP.Geom import Geom_BSplineCurve, Geom_Circle
 from OCP.GProp import GProp_GProps
 from OCP.gp import gp_Ax1, gp_Ax2, gp_Circ, gp_Dir, gp_Pln, gp_Pnt, gp_Vec
 from OCP.TopoDS import TopoDS, TopoDS_Compound, TopoDS_Shape
 from OCP.BRep import BRep_Builder
 try:  # OCP 8 names its collection classes after the element type
-    from OCP.collections import HArray1_gp_Pnt
+    from OCP.collections import Array1_double as RealArray
+    from OCP.collections import Array1_gp_Pnt as PntArray
+    from OCP.collections import Array1_int as IntArray
     from OCP.collections import (
         IndexedDataMap_TopoDS_Shape_List_TopoDS_Shape_TopTools_ShapeMapHasher as ShapeOwners)
     from OCP.collections import List_TopoDS_Shape as TopTools_ListOfShape
 except ModuleNotFoundError:  # OCP 7.9 (the CadQuery 2.8 environment)
-    from OCP.TColgp import TColgp_HArray1OfPnt as HArray1_gp_Pnt
+    from OCP.TColgp import TColgp_Array1OfPnt as PntArray
+    from OCP.TColStd import TColStd_Array1OfInteger as IntArray
+    from OCP.TColStd import TColStd_Array1OfReal as RealArray
     from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape as ShapeOwners
     from OCP.TopTools import TopTools_ListOfShape
 
 from gearcad.core.errors import BuildError
 from gearcad.core.geometry2d import Arc, Line
 from gearcad.solids.imports import pool_allowed
-from gearcad.solids.outline import Piece, Spline2D
+from gearcad.core.flank_spline import FlankSpline
+from gearcad.solids.outline import Piece
 
 _Z = gp_Dir(0, 0, 1)
 _MZ = gp_Dir(0, 0, -1)
@@ -90,15 +94,8 @@ def edges_from_pieces(pieces: list[Piece], z: float = 0.0, closed: bool = True) 
         elif isinstance(p, Arc):
             ax = gp_Ax2(_pnt(p.center, z), _Z if p.sweep >= 0 else _MZ)
             mk = BRepBuilderAPI_MakeEdge(Geom_Circle(ax, p.radius), v, v_end)
-        elif isinstance(p, Spline2D):
-            arr = HArray1_gp_Pnt(1, len(p.pts))
-            for j, q in enumerate(p.pts):
-                arr.SetValue(j + 1, _pnt(q, z))
-            interp = GeomAPI_Interpolate(arr, False, 1e-9)
-            interp.Perform()
-            if not interp.IsDone():
-                raise BuildError("spline interpolation failed")
-            mk = BRepBuilderAPI_MakeEdge(interp.Curve(), v, v_end)
+        elif isinstance(p, FlankSpline):
+            mk = BRepBuilderAPI_MakeEdge(bspline_curve(p, z), v, v_end)
         else:  # pragma: no cover
             raise TypeError(type(p))
         if not mk.IsDone():
@@ -106,6 +103,21 @@ def edges_from_pieces(pieces: list[Piece], z: float = 0.0, closed: bool = True) 
         edges.append(mk.Edge())
         v = v_end
     return edges
+
+
+def bspline_curve(sp: FlankSpline, z: float = 0.0):
+    """The OCCT curve of a :class:`~gearcad.core.flank_spline.FlankSpline`: the same poles,
+    knots and degree, in the plane z."""
+    knots = np.asarray(sp.knots, float)
+    brk, mult = np.unique(knots, return_counts=True)
+    poles = PntArray(1, len(sp.poles))
+    for j, q in enumerate(sp.poles):
+        poles.SetValue(j + 1, _pnt(q, z))
+    kn, mu = RealArray(1, len(brk)), IntArray(1, len(brk))
+    for j, (b, m) in enumerate(zip(brk, mult)):
+        kn.SetValue(j + 1, float(b))
+        mu.SetValue(j + 1, int(m))
+    return Geom_BSplineCurve(poles, kn, mu, sp.degree)
 
 
 def wire_from_edges(edges):

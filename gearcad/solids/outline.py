@@ -20,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from gearcad.core.errors import BuildError
-from gearcad.core.geometry2d import Arc, Line, _mirror, _rot
+from gearcad.core.flank_spline import FlankSpline
+from gearcad.core.geometry2d import Arc, Line, _rot
 
 GAP_TOL = 1e-9        # mm: largest endpoint gap accepted between consecutive pieces
 ON_ARC_TOL = 1e-9     # mm: arc end points must lie on their circle
@@ -28,48 +29,8 @@ KINK_TOL = 1e-6       # rad: largest tangent kink at a joint that must be smooth
 
 
 @dataclass(frozen=True)
-class Spline2D:
-    """An interpolating curve through points (only for the optional exact-spline CS flank).
-    Tangents at the ends are estimated from the end points; the kernel interpolates."""
-
-    pts: tuple
-
-    kind = "spline"
-
-    @property
-    def start(self):
-        return self.pts[0]
-
-    @property
-    def end(self):
-        return self.pts[-1]
-
-    def _t(self, a, b):
-        d = np.subtract(b, a)
-        return d / np.hypot(*d)
-
-    def tangent_at_start(self):
-        return self._t(self.pts[0], self.pts[1])
-
-    def tangent_at_end(self):
-        return self._t(self.pts[-2], self.pts[-1])
-
-    def rotated(self, angle):
-        return Spline2D(tuple(_rot(p, angle) for p in self.pts))
-
-    def mirrored(self):
-        return Spline2D(tuple(_mirror(p) for p in self.pts))
-
-    def reversed(self):
-        return Spline2D(tuple(reversed(self.pts)))
-
-    def points(self, chord_tol: float = 1e-4, min_points: int = 2):
-        return np.asarray(self.pts, float)
-
-
-@dataclass(frozen=True)
 class Piece:
-    prim: object          # Arc | Line | Spline2D
+    prim: object          # Arc | Line | FlankSpline
     smooth_after: bool    # the joint to the next piece must be G1
 
 
@@ -117,31 +78,10 @@ def fs_tooth_closed(profile, r_m: float) -> list[Piece]:
 def _cs_right_flank(cs, exact_spline: bool):
     """Right flank of CS space 0, root circle -> tip circle, as (primitive, smooth_after)."""
     if exact_spline:
-        pts = exact_flank_points(cs)
-        return [(Spline2D(tuple(map(tuple, pts))), False)]
+        return [(cs.spline, False)]
     chain = cs.flank_chain()
     smooth = cs.gap_kind == "common tangent"
     return [(p, smooth and i < len(chain) - 1) for i, p in enumerate(chain)]
-
-
-def exact_flank_points(cs, spacing: float = 4e-3) -> np.ndarray:
-    """Exact conjugate points for a spline flank: from the root-circle point of the fitted
-    concave arc (the flank continues up to the root circle as that arc does) through the contact
-    points (ordered root -> tip, thinned to about ``spacing`` mm) to the tip-circle point.
-    Points closer than the spacing would make the interpolant wiggle."""
-    pts = np.asarray(cs.exact_points, float)
-    r = np.hypot(pts[:, 0], pts[:, 1])
-    keep = (r < cs.root_radius - spacing) & (r > cs.tip_radius + spacing / 4)
-    pts = pts[keep]
-    out = [np.asarray(cs.p_root)]
-    for p in pts:
-        if np.hypot(*(p - out[-1])) >= spacing:
-            out.append(p)
-    tip = np.asarray(cs.p_tip)
-    if np.hypot(*(tip - out[-1])) < spacing / 2:
-        out.pop()
-    out.append(tip)
-    return np.array(out)
 
 
 def cs_space_pieces(cs, exact_spline: bool = False) -> list[Piece]:
@@ -176,9 +116,7 @@ DEGENERATE = 1e-9    # mm: pieces shorter than this (hl = 0, a vanishing bridge)
 
 
 def _length(p) -> float:
-    if isinstance(p, (Arc, Line)):
-        return p.length
-    return float(np.sum(np.hypot(*np.diff(np.asarray(p.pts), axis=0).T)))
+    return p.length if isinstance(p, (Arc, Line)) else p.length()
 
 
 def drop_degenerate(pieces: list[Piece]) -> list[Piece]:
@@ -260,10 +198,8 @@ def signed_area(pieces: list[Piece]) -> float:
         if isinstance(p, Arc):
             th = p.sweep
             area += 0.5 * p.radius**2 * (th - math.sin(th))
-        elif isinstance(p, Spline2D):
-            pts = np.asarray(p.pts)
-            area += 0.5 * float(np.sum(pts[:-1, 0] * pts[1:, 1] - pts[1:, 0] * pts[:-1, 1]))
-            area -= 0.5 * (p.start[0] * p.end[1] - p.end[0] * p.start[1])
+        elif isinstance(p, FlankSpline):
+            area += p.area_term() - 0.5 * (p.start[0] * p.end[1] - p.end[0] * p.start[1])
     return area
 
 
