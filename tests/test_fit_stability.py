@@ -24,8 +24,23 @@ def sweep(reference_design):
         r = a.roots
         rows.append({"kappa": float(k), "concave": a.cs.concave, "convex": a.cs.convex,
                      "deviation": a.cs.flank_deviation,
-                     "region2": int((a.contact & (r.branch == 2)).sum())})
+                     "region2": int((a.contact & (r.branch == 2)).sum()),
+                     "exact_convex_radius": _exact_mean_radius(a.cs)})
     return rows
+
+
+def _exact_mean_radius(cs) -> float:
+    """The exact flank's own mean radius of curvature (arc-length weighted mean curvature)
+    between the tip circle and the start of the fitted convex arc, from the exact-spline
+    flank (a separate fit of the conjugate points, within nanometres of them)."""
+    sp = cs.spline
+    u = np.linspace(0.0, 1.0, 4001)
+    p, d1, d2 = sp.point(u), sp.point(u, 1), sp.point(u, 2)
+    r = np.hypot(*p.T)
+    m = (r <= np.hypot(*cs.p_convex_start)) & (r >= cs.tip_radius)
+    ds = np.hypot(*d1.T)
+    kappa = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / ds**3
+    return float(1.0 / abs(np.sum(kappa[m] * ds[m]) / np.sum(ds[m])))
 
 
 def test_kappa_sweep_fits_are_conditioned_and_close(sweep):
@@ -45,6 +60,20 @@ def test_kappa_sweep_radii_move_smoothly(sweep):
         assert step < (REGION_END_STEP if region_ends else STEP), (b["kappa"], step)
     # region 2 does end inside the sweep (the one step allowed more)
     assert sweep[0]["region2"] > 0 and sweep[-1]["region2"] == 0
+
+
+def test_the_convex_radius_follows_the_exact_flanks_curvature(sweep):
+    """Each fitted convex radius is within 0.04 mm of the exact flank's own mean radius of
+    curvature over the same stretch (a circle fitted by least squares weighs the stretch
+    otherwise than a mean), and each step of it (the largest, 0.08 mm where region
+    2 ends, included) is the exact flank's step to within 0.015 mm: the fit moves as the
+    conjugate does, no more."""
+    for row in sweep:
+        assert abs(row["convex"].radius - row["exact_convex_radius"]) < 0.04, row["kappa"]
+    for a, b in zip(sweep, sweep[1:]):
+        fit = b["convex"].radius - a["convex"].radius
+        exact = b["exact_convex_radius"] - a["exact_convex_radius"]
+        assert abs(fit - exact) < 0.015, (b["kappa"], fit, exact)
 
 
 @pytest.mark.parametrize("key", ["ha", "h", "rho_a", "rho_f", "la", "Xa"])
