@@ -96,3 +96,74 @@ def test_tooth_data_fields(exact_analysis, data):
     assert (cs["tooth_thickness_arc_mm"] + cs["space_width_arc_mm"]
             == pytest.approx(math.pi * d.module))
     assert 0 < fs["tooth_thickness_arc_mm"] < math.pi * d.module
+
+
+def _other_designs():
+    from designs import corner_designs
+
+    c = corner_designs()
+    return [c[5], c[2]]          # three lobes (z2 odd), the ellipse model
+
+
+@pytest.mark.parametrize("design", _other_designs(), ids=["three-lobe", "ellipse"])
+def test_ball_measurements_of_a_three_lobe_and_an_ellipse_design(design):
+    """Beyond the reference: both measurements against the shapely construction, with the
+    odd-count correction cos(pi / 2z) where the tooth count is odd."""
+    import gearcad
+
+    a = gearcad.analyze(design)
+    data = tooth_data(a)
+    fs, cs = data["flexspline"], data["circular_spline"]
+    rho = cs["ball_diameter_mm"] / 2
+    s0 = cs["ball"]["ball_center_radius_mm"]
+    s = _shapely_ball(chain_points(a.cs.flank_chain(), chord_tol=1e-9), 0.0, rho, s0 - 0.05,
+                      s0 + 0.05, True)
+    fac = 1.0 if design.z2 % 2 == 0 else math.cos(math.pi / (2 * design.z2))
+    assert 2 * s * fac - 2 * rho == pytest.approx(cs["measurement_between_balls_mm"],
+                                                  abs=1e-7)
+    rho = fs["ball_diameter_mm"] / 2
+    s0 = fs["ball"]["ball_center_radius_mm"]
+    s = _shapely_ball(chain_points(fs_right_flank(a.profile, design.r_m), chord_tol=1e-9),
+                      math.pi / design.z1, rho, s0 + 0.05, s0 - 0.05, False)
+    fac = 1.0 if design.z1 % 2 == 0 else math.cos(math.pi / (2 * design.z1))
+    assert 2 * s * fac + 2 * rho == pytest.approx(fs["measurement_over_balls_mm"], abs=1e-7)
+    assert abs(cs["ball"]["contact_radius_mm"] - design.r_p2) < 0.05
+
+
+@pytest.mark.parametrize("design", _other_designs(), ids=["three-lobe", "ellipse"])
+def test_build_writes_shop_files_for_a_three_lobe_and_an_ellipse_design(design, tmp_path):
+    """`gearcad build --formats drawing,cutting` for designs other than the reference: the
+    drawing's table holds tooth_data.json's measurement, the wire-EDM contour closes."""
+    pytest.importorskip("build123d")
+    import json
+
+    import ezdxf
+    import gearcad
+    from gearcad.solids.build import build_all
+    from gearcad.solids.drawing import table_rows
+
+    a = gearcad.analyze(design)
+    out = tmp_path / design.name
+    build_all(design, a, out, formats=("drawing", "cutting"), progress=None)
+    data = json.loads((out / "tooth_data.json").read_text())
+    for part in ("flexspline", "circular_spline"):
+        svg = (out / f"{part}_drawing.svg").read_text()
+        assert (out / f"{part}_drawing.pdf").read_bytes()[:5] == b"%PDF-"
+        for label, value in table_rows(part, data):
+            assert value.replace("±", "&#177;") in svg or value in svg, (part, label)
+    doc = ezdxf.readfile(str(out / "cs_space_cut.dxf"))
+    ends = []
+    for e in doc.modelspace():
+        if e.dxf.layer != "CS_SPACE_CUT":
+            continue
+        if e.dxftype() == "LINE":
+            ends += [np.array(e.dxf.start)[:2], np.array(e.dxf.end)[:2]]
+        else:
+            c, r = np.array(e.dxf.center)[:2], e.dxf.radius
+            for ang in (e.dxf.start_angle, e.dxf.end_angle):
+                t = math.radians(ang)
+                ends.append(c + r * np.array([math.cos(t), math.sin(t)]))
+    pts = np.array(ends)
+    assert len(pts) >= 8
+    for q in pts:
+        assert (np.hypot(*(pts - q).T) < 1e-6).sum() == 2
