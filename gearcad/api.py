@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -268,18 +268,9 @@ def load(analysis: Analysis, torques=None, speeds=None, angles: int | None = Non
     torques in N m (default fractions of the rated torque), ``speeds`` input speeds in rpm,
     ``angles`` WG angles of the load-sharing solve (default ``[load] wg_angles``).
     ``gearcad.engineering.load.loaded_section(result)`` is the report's "loaded" data."""
-    from gearcad.checks.mesh_gaps import gap_map
-    from gearcad.engineering.load import check_speeds, check_torques, load_inputs, loaded
-    from gearcad.solids.dims import part_dims
+    from gearcad.checks.mesh_gaps import loaded_behaviour
 
-    dims = part_dims(analysis.design, analysis)
-    inputs = load_inputs(analysis.design, dims)
-    if torques is not None:
-        check_torques(torques, inputs, "torques")
-    if speeds is not None:
-        check_speeds(speeds, "speeds")
-    gaps = gap_map(analysis, angles or inputs.wg_angles)
-    return loaded(analysis, gaps, dims, torques, speeds, inputs)
+    return loaded_behaviour(analysis, torques, speeds, angles)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -290,7 +281,8 @@ STEPS = ("analyze", "build", "check")
 
 def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
         formats=("step", "stl", "dxf"), angles: int | None = None, run_3d: bool = True,
-        steps=STEPS, progress: Progress = print, parallel: bool = True) -> dict:
+        steps=STEPS, progress: Progress = print, parallel: bool = True,
+        loaded: bool = True) -> dict:
     """The main job: analysis, solids and checks of one design into ``out_dir``
     (``analysis.json``, ``conjugate.png``, the solids, ``check/``); returns what it wrote:
     ``warnings`` (every warning of the design: the analysis and the contact quantities, the
@@ -301,7 +293,8 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
     The solids and the checks need only the analysis, so with ``parallel`` (and where the
     platform forks) the solids are built and exported in a forked worker, started before the
     analysis so that it loads the CAD kernel meanwhile, while this process writes the analysis
-    record and runs the checks; the check report is drawn meanwhile and moved into place only
+    record and runs the checks (with ``loaded``, the loaded behaviour at the rated torque
+    joins the report: :func:`load`); the check report is drawn meanwhile and moved into place only
     once the solids are complete, so a failing build leaves the same files behind as in the sequential
     order (``parallel=False``), and the files are the same either way. The mesh check of the
     built parts runs in a forked process of its own, started with the solids worker: it loads
@@ -323,6 +316,7 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
     if "check" in steps:
         # resolved before any work, so that a bad [check] key fails at once
         settings = resolve_settings(design, principle, run_3d, samples, None, angles=angles)
+        settings = replace(settings, loaded=loaded)
         parts_job = start_parts_job(settings, parallel=parallel)
     if "build" in steps and "check" in steps and parallel:
         from gearcad.solids.worker import start_build

@@ -31,7 +31,8 @@ def readme_rows(marker: str = "golden") -> dict[str, tuple[str, str]]:
     rows = {}
     for line in block.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if len(cells) == 3 and not set(cells[0]) <= set("-: ") and cells[0] != "figure":
+        if len(cells) == 3 and not set(cells[0]) <= set("-: ") and cells[0] not in ("figure",
+                                                                                   "design"):
             rows[cells[0]] = (cells[1], cells[2])
     return rows
 
@@ -157,3 +158,38 @@ def test_the_loaded_table_reads_as_gearcad_load_computes_it(exact_analysis):
     assert load_table() == want
     # the ring stress is the thin-ring closed form of the two-lobe cosine (1 %)
     assert st["rim_bending"] == pytest.approx(st["rim_bending_closed_form"], rel=0.01)
+
+
+# the other catalogue anchors (family members)
+
+ANCHOR_MEMBERS = {"hd20-i50": "hd-i80-family.toml", "hd14-i80": "hd-i80-family.toml",
+                  "hd32-i100": "family-ratio100-sizes.toml"}
+
+
+def test_the_anchor_table_reads_as_gearcad_load_computes_it():
+    """Each member's K1 / K2 / K3 as the README prints them (two digits), computed on the
+    member of the shipped family template; the loaded section works on each (it failed on
+    hd20-i50 while the efficiency table looked torques up by float equality)."""
+    from pathlib import Path
+
+    import gearcad
+    from gearcad.engineering.load import loaded_section
+    from gearcad.family.members import load_family
+
+    root = Path(__file__).resolve().parents[1] / "templates"
+    rows = readme_rows("golden-anchors")
+    assert set(rows) == set(ANCHOR_MEMBERS)
+
+    def sci(v):
+        m, e = f"{v:.1e}".split("e")
+        e = int(e)
+        if e == 3:                          # the catalogue's own form: 0.47e4
+            return f"{v / 1e4:.2f}e4"
+        return f"{float(m):.2g}e{e}"
+
+    for name, fam in ANCHOR_MEMBERS.items():
+        member = {m.name: m for m in load_family(root / fam).members}[name]
+        s = loaded_section(gearcad.load(gearcad.analyze(member.design)))
+        k = s["torsional_stiffness_Nm_per_rad"]
+        assert rows[name][0] == " / ".join(sci(k[n]) for n in ("K1", "K2", "K3")), name
+        assert s["dominant_compliance"] == "diaphragm"

@@ -153,3 +153,45 @@ def test_three_lobes_and_ellipse(reference_design, changes):
     assert s["safety_factor"] > 0
     assert (s["safety_factor"] < s["target"]) == any("below the target" in w
                                                      for w in r.warnings)
+
+
+@pytest.mark.parametrize("changes", [{}, {"lobes": 3, "z_circular_spline": 163},
+                                     {"model": "ellipse"}],
+                         ids=["reference", "three-lobe", "ellipse"])
+def test_the_main_job_reports_the_loaded_behaviour(reference_design, changes, tmp_path):
+    """The main job's check report carries the loaded section (report.json keys, the
+    figure, the key figures and the tables of the page), equal to ``gearcad.load`` of the
+    same analysis; ``--skip-load`` leaves it out."""
+    import json
+
+    d = reference_design.replace(name="variant", **changes) if changes else reference_design
+    out = tmp_path / d.name
+    gearcad.run(d, out, samples=401, angles=13, run_3d=False, steps=("analyze", "check"),
+                progress=None)
+    rep = json.loads((out / "check" / "report.json").read_text())
+    ld = rep["loaded"]
+    ref = L.loaded_section(gearcad.load(gearcad.analyze(d, samples=401)))
+    for key in ("K1", "K2", "K3", "T1_Nm", "T2_Nm"):
+        assert ld["torsional_stiffness_Nm_per_rad"][key] == pytest.approx(
+            ref["torsional_stiffness_Nm_per_rad"][key], rel=1e-9)
+    assert ld["lost_motion_arcmin"] == pytest.approx(ref["lost_motion_arcmin"], rel=1e-9)
+    assert np.allclose(ld["efficiency"]["table"], ref["efficiency"]["table"], rtol=1e-9)
+    sf = ld["fs_stress_MPa"]["safety_factor"]
+    assert sf == pytest.approx(ref["fs_stress_MPa"]["safety_factor"], rel=1e-9)
+    assert (out / "check" / "loaded.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    page = (out / "check" / "report.html").read_text(encoding="utf-8")
+    assert "Loaded behaviour at the rated torque" in page
+    k1 = ld["torsional_stiffness_Nm_per_rad"]["K1"]
+    assert f"{k1:.3g} / " in page and f"{sf:.2f} (" in page
+
+
+def test_skip_load_leaves_the_loaded_section_out(reference_path, tmp_path):
+    import json
+
+    from gearcad.cli import main
+
+    assert main(["run", str(reference_path), "--out", str(tmp_path), "--skip-build", "--no-3d",
+                 "--angles", "7", "--samples", "201", "--skip-load"]) in (0, 3)
+    rep = json.loads((tmp_path / "hd20-i80-reference" / "check" / "report.json").read_text())
+    assert "loaded" not in rep and "tooth_data" in rep
+    assert not (tmp_path / "hd20-i80-reference" / "check" / "loaded.png").exists()

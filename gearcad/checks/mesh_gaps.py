@@ -50,3 +50,21 @@ def gap_map(analysis, angles: int = 24, reach: float = 0.03) -> GapMap:
     inv = inv.ravel()
     return GapMap(theta=sw.theta, teeth=teeth, phi=sw.phi, clearance_right=sw.right,
                   clearance_left=sw.left, gap_right=g_r[inv], gap_left=g_l[inv])
+
+
+def loaded_behaviour(analysis, torques=None, speeds=None, angles: int | None = None):
+    """The loaded behaviour of ``analysis.design`` (:func:`gearcad.engineering.load.loaded`)
+    from its gap map: ``torques`` output torques in N m (default fractions of the rated
+    torque), ``speeds`` input speeds in rpm, ``angles`` WG angles of the load-sharing solve
+    (default ``[load] wg_angles``). Bad torques or speeds are one-line errors."""
+    from gearcad.engineering.load import check_speeds, check_torques, load_inputs, loaded
+    from gearcad.solids.dims import part_dims
+
+    dims = part_dims(analysis.design, analysis)
+    inputs = load_inputs(analysis.design, dims)
+    if torques is not None:
+        check_torques(torques, inputs, "torques")
+    if speeds is not None:
+        check_speeds(speeds, "speeds")
+    gaps = gap_map(analysis, angles or inputs.wg_angles)
+    return loaded(analysis, gaps, dims, torques, speeds, inputs)

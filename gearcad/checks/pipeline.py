@@ -172,6 +172,17 @@ def stage_coning(ctx: CheckContext) -> list:
                         s.backlash_teeth, nominal=(ctx.engine, main.sweep) if main else None)
 
 
+def stage_loaded(ctx: CheckContext):
+    """The loaded behaviour at the template's torques and speeds (rated torque included):
+    :func:`gearcad.checks.mesh_gaps.loaded_behaviour`; None where the settings skip it."""
+    if not ctx.settings.loaded:
+        return None
+    from gearcad.checks.mesh_gaps import loaded_behaviour
+
+    ctx.say("  check: loaded behaviour at the rated torque ...")
+    return loaded_behaviour(ctx.analysis)
+
+
 def stage_parts(ctx: CheckContext) -> dict | None:
     """The mesh check of the built parts (:mod:`gearcad.checks.parts_job`): the job started
     beside the 2D stages, or one run now. ``{"check": PartsCheck, "frames": ..., ...}``."""
@@ -199,6 +210,7 @@ STAGES: tuple[tuple[str, Callable[[CheckContext], object]], ...] = (
     ("backlash", stage_backlash),
     ("trajectories", stage_trajectories),
     ("coning", stage_coning),
+    ("loaded", stage_loaded),
     ("parts", stage_parts),
 )
 
@@ -490,6 +502,10 @@ def report_dict(ctx: CheckContext) -> dict:
         report["contact"] = contact
     from gearcad.core.tooth_data import tooth_data
     report["tooth_data"] = tooth_data(ctx.analysis)
+    if res.get("loaded") is not None:
+        from gearcad.engineering.load import loaded_section
+
+        report["loaded"] = loaded_section(res["loaded"])
     parts = res.get("parts")
     if parts is not None:
         pc = parts["check"]
@@ -550,6 +566,10 @@ def write_report(ctx: CheckContext, report: dict, out_dir,
                 res["trajectories"], outline, a.roots.xy, a.contact, tmp / "trajectories.png",
                 rep.trajectory_title(name, res["trajectories"], d.lobes)),
         }
+        if res.get("loaded") is not None:
+            from gearcad.engineering.load import plot_loaded
+
+            figs["loaded"] = plot_loaded(res["loaded"], tmp / "loaded.png")
         rows = report["summary"]["face_width"]
         figs["sections"] = plot_sections(rows, r.tolerance, report["summary"].get("band"),
                                          tmp / "sections.png",

@@ -462,6 +462,24 @@ def key_rows(report: dict, contact: list | None) -> list:
         lam = min(c["film_ratio_min"] for c in contact)
         rows.append(["maximum contact pressure p0 [MPa]", _fmt(p0, 1, 0)])
         rows.append(["smallest film ratio h_min / Ra", _fmt(lam, 1, 2)])
+    ld = report.get("loaded")
+    if ld:
+        k = ld["torsional_stiffness_Nm_per_rad"]
+        rows.append(["torsional stiffness K1 / K2 / K3 [N m/rad]",
+                     f"{k['K1']:.3g} / {k['K2']:.3g} / {k['K3']:.3g} (T1 {k['T1_Nm']:.3g}, "
+                     f"T2 {k['T2_Nm']:.3g} N m)"])
+        rows.append(["lost motion (&plusmn;4 % rated) / twist at rated [arcmin]",
+                     f"{ld['lost_motion_arcmin']:.3f} / {ld['twist_at_rated_arcmin']:.3f}"])
+        rated = ld["efficiency"]
+        if rated["torques_Nm"]:
+            i = int(np.argmin([abs(v - 1000) for v in rated["speeds_rpm"]]))
+            rows.append([f"efficiency at {rated['speeds_rpm'][i]:g} rpm, rated torque "
+                         f"{ld['rated_torque_Nm']:.3g} N m",
+                         f"{rated['table'][i][-1]:.1%}"])
+        st = ld["fs_stress_MPa"]
+        rows.append(["FS Goodman safety factor (critical stress)",
+                     f"{st['safety_factor']:.2f} ({html.escape(st['critical'])}; target "
+                     f"{st['target']:g})"])
     return rows
 
 
@@ -644,6 +662,10 @@ def _detail_sections(report: dict) -> list[str]:
                           "yes" if r.get("disagrees") else "no"] for r in rows])
         parts.append(_details("The face width: smallest clearance per section (2D engine and "
                               "mesh check of the built parts)", inner))
+    ld = report.get("loaded")
+    if ld:
+        parts.append(_details("Loaded behaviour at the rated torque (gearcad load)",
+                              loaded_tables(ld)))
     td = report.get("tooth_data")
     if td:
         parts.append(_details("Tooth data and inspection dimensions (as in tooth_data.json)",
@@ -655,6 +677,48 @@ def _detail_sections(report: dict) -> list[str]:
         parts.append(_details("3D confirmation (trimesh + python-fcl) and the 2D/3D comparison",
                               inner + mesh_3d_section(m3)))
     return parts
+
+
+SERIES_NAMES = {"cs": "circular_spline"}
+
+
+def loaded_tables(ld: dict) -> str:
+    """The loaded section's tables: the series stiffnesses and the twist shares, the
+    efficiency by speed and torque, the FS stresses and the safety factor."""
+    k = ld["torsional_stiffness_Nm_per_rad"]
+    ser = ld["series_stiffness_Nm_per_rad"]
+    share = ld["twist_share_at_rated"]
+    ls = ld["load_sharing"]
+    st = ld["fs_stress_MPa"]
+    out = [f"<p>Rated torque {ld['rated_torque_Nm']:.4g} N m: {ls['teeth_loaded_min']} to "
+           f"{ls['teeth_loaded_max']} teeth carry load, the largest tooth load is "
+           f"{ls['max_tooth_load_N']:.4g} N. Three-slope fit K1 {k['K1']:.3g}, K2 "
+           f"{k['K2']:.3g}, K3 {k['K3']:.3g} N m/rad; the dominant compliance is the "
+           f"{html.escape(str(ld['dominant_compliance']))}.</p>"]
+    out.append(_table(["compliance", "stiffness [N m/rad]", "share of the twist at rated"],
+                      [[html.escape(n.replace("_", " ")),
+                        _fmt(ser[SERIES_NAMES.get(n, n)], 1, 4)
+                        if ser.get(SERIES_NAMES.get(n, n)) is not None
+                        else "load-dependent (Hertz)",
+                        f"{v:.0%}"] for n, v in share.items()]))
+    eff = ld["efficiency"]
+    out.append("<p>Efficiency (rows: input speed; columns: output torque).</p>")
+    out.append(_table(["rpm"] + [f"{t:.3g} N m" for t in eff["torques_Nm"]],
+                      [[f"{v:g}"] + [f"{e:.1%}" for e in row]
+                       for v, row in zip(eff["speeds_rpm"], eff["table"])]))
+    names = (("rim bending", "rim_bending"), ("rim bending, thin-ring closed form",
+                                              "rim_bending_closed_form"),
+             ("tooth root", "tooth_root"), ("wall torsional shear", "wall_shear"),
+             ("diaphragm bending", "diaphragm_bending"), ("diaphragm shear", "diaphragm_shear"))
+    rows = [[a, _fmt(st.get(b), 1, 4)] for a, b in names if st.get(b) is not None]
+    rows.append(["Goodman safety factor", f"{st['safety_factor']:.2f} "
+                 f"({html.escape(st['critical'])}, {html.escape(st['material']['name'])}; "
+                 f"target {st['target']:g})"])
+    out.append(_table(["FS stress at rated [MPa]", "value"], rows))
+    if ld.get("warnings"):
+        out.append("<ul>" + "".join(f"<li>{html.escape(w)}</li>" for w in ld["warnings"])
+                   + "</ul>")
+    return "".join(out)
 
 
 #: the rows of the tooth-data table: (label, key in each part's record, mm or plain)
@@ -717,6 +781,8 @@ FIGURE_TITLES = {
     "contact": "teeth in contact against the WG angle",
     "sections": "smallest clearance per section along the face width: the 2D engine and the "
                 "mesh check of the built parts (with its band), and the tolerance",
+    "loaded": "loaded behaviour: twist against torque with its three-slope fit, load per tooth "
+              "at the rated torque, efficiency against torque at each speed, FS stresses",
     "animation": "the teeth in mesh over one lobe of the WG turn, drawn from the deformed "
                  "section polylines of the built parts in the section with the smallest "
                  "clearance (tooth 0 red where it penetrates; right: magnified)",

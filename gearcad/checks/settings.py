@@ -34,6 +34,10 @@ class CheckSettings:
     #: mm: the penetration the verdict allows, from ``[check] allowed_penetration`` (um);
     #: None: the CS flank's deviation as built (:func:`gearcad.checks.pipeline.penetration_tolerance`)
     allowed_penetration: float | None = None
+    #: the loaded behaviour at the rated torque (stiffness, load sharing, efficiency, FS
+    #: stress: :func:`gearcad.checks.mesh_gaps.loaded_behaviour`) in the report; the main
+    #: job turns it on
+    loaded: bool = False
 
 
 def backlash_teeth_limit(design: Design) -> int:

@@ -155,6 +155,8 @@ def add_pipeline_arguments(p: argparse.ArgumentParser, angles_default: int | Non
                    help="skip the mesh check of the built parts (the 2D engine judges alone)")
     p.add_argument("--skip-build", action="store_true", help="no solids")
     p.add_argument("--skip-check", action="store_true", help="no meshing checks")
+    p.add_argument("--skip-load", action="store_true",
+                   help="no loaded behaviour (stiffness, efficiency, FS stress) in the report")
 
 
 def _on_sigterm(signum, frame):

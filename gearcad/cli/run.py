@@ -48,7 +48,7 @@ def run(args) -> int:
     with outputs.design_output(args.out, design.name) as out_dir:
         result = run_job(design, out_dir, args.principle, args.samples, formats, args.angles,
                          not args.no_3d, steps_from_args(args),
-                         progress=lambda m: print(m, flush=True))
+                         progress=lambda m: print(m, flush=True), loaded=not args.skip_load)
         result["seconds"] = round(time.perf_counter() - t0, 2)
         outputs.write_json(out_dir / "result.json", result)
     print(f"done in {time.perf_counter() - t0:.1f} s: {out_dir}")

@@ -745,9 +745,9 @@ def loaded_section(result: LoadedResult) -> dict:
     st = r.states[max(r.states)]
     eff = {"speeds_rpm": [float(v) for v in r.speeds],
            "torques_Nm": [float(t) for t in r.torques],
-           "table": [[next(e["efficiency"] for e in r.efficiency
-                           if e["speed_rpm"] == v and e["torque_Nm"] == t)
-                      for t in r.torques] for v in r.speeds],
+           # r.efficiency runs over the speeds, and for each over the torques
+           "table": [[r.efficiency[i * len(r.torques) + j]["efficiency"]
+                      for j in range(len(r.torques))] for i in range(len(r.speeds))],
            "points": r.efficiency,
            "friction_model": inp.friction_model}
     share = {k: float(np.interp(inp.rated, cv["torque"], v) / r.twist_rated)

@@ -91,7 +91,7 @@ def member_command(toml_path: Path, out_root: Path, options: dict) -> list[str]:
            "--formats", options["formats"]]
     if options.get("angles") is not None:           # else the member template's [check] angles
         cmd += ["--angles", str(options["angles"])]
-    for flag in ("no_3d", "skip_build", "skip_check"):
+    for flag in ("no_3d", "skip_build", "skip_check", "skip_load"):
         if options.get(flag):
             cmd.append("--" + flag.replace("_", "-"))
     return cmd

@@ -40,7 +40,8 @@ from gearcad.family.members import Family, FamilyMember, load_family, without_em
 from gearcad.family.progress import make_progress
 
 RECORD = "family-member.json"
-OPTION_KEYS = ("principle", "samples", "formats", "angles", "no_3d", "skip_build", "skip_check")
+OPTION_KEYS = ("principle", "samples", "formats", "angles", "no_3d", "skip_build", "skip_check",
+               "skip_load")
 
 
 def run_options(args) -> dict:
