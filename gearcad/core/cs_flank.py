@@ -119,11 +119,14 @@ class CSFlank:
                                self.p_tip))
         return out
 
-    def space_chain(self) -> list:
+    def space_chain(self, exact_spline: bool = False) -> list:
         """One CS pitch as a chain in S2: left flank (tip -> root), root circle arc, right flank
         (root -> tip), tip circle arc to the left flank of the next space. Rotating it by
-        ``k * 2 pi / z2`` for k = 0 .. z2-1 gives the closed inner outline of the ring."""
-        right = self.flank_chain()
+        ``k * 2 pi / z2`` for k = 0 .. z2-1 gives the closed inner outline of the ring. The
+        flanks are the fitted chain, or with ``exact_spline`` the :attr:`spline`. The one
+        construction of the tooth space: the solid (:mod:`gearcad.solids.outline`) and the
+        checks both take it from here."""
+        right = [self.spline] if exact_spline else self.flank_chain()
         left = mirror_chain(right)
         root = Arc((0.0, 0.0), self.root_radius, left[-1].end, right[0].start)
         nxt = rotate_chain(left, self.tooth_space_angle)[0].start

@@ -75,29 +75,18 @@ def fs_tooth_closed(profile, r_m: float) -> list[Piece]:
     return drop_degenerate(tooth + [Piece(base, False)])
 
 
-def _cs_right_flank(cs, exact_spline: bool):
-    """Right flank of CS space 0, root circle -> tip circle, as (primitive, smooth_after)."""
-    if exact_spline:
-        return [(cs.spline, False)]
-    chain = cs.flank_chain()
-    smooth = cs.gap_kind == "common tangent"
-    return [(p, smooth and i < len(chain) - 1) for i, p in enumerate(chain)]
-
-
 def cs_space_pieces(cs, exact_spline: bool = False) -> list[Piece]:
-    """CS tooth space 0 in S2: left flank (tip -> root), root circle arc, right flank
-    (root -> tip), tip circle arc to the next space's left flank. One CS pitch."""
-    right = _cs_right_flank(cs, exact_spline)
-    left = [(p.mirrored().reversed(), s) for p, s in reversed(right)]
-    # smoothness flags move with the reversal: the joint after left[i] is the joint before
-    # right[n-1-i], i.e. after right[n-2-i]
-    n = len(right)
-    left = [(left[i][0], right[n - 2 - i][1] if i < n - 1 else False) for i in range(n)]
-    pitch = 2 * math.pi / cs.z2
-    root = Arc((0.0, 0.0), cs.root_radius, left[-1][0].end, right[0][0].start)
-    tip = Arc((0.0, 0.0), cs.tip_radius, right[-1][0].end, _rot(left[0][0].start, pitch))
-    return ([Piece(p, s) for p, s in left] + [Piece(root, False)]
-            + [Piece(p, s) for p, s in right] + [Piece(tip, False)])
+    """CS tooth space 0 in S2 (:meth:`~gearcad.core.cs_flank.CSFlank.space_chain`: left
+    flank tip -> root, root circle arc, right flank root -> tip, tip circle arc to the next
+    space's left flank; one CS pitch), with the joints that must be tangent-continuous: the
+    flank's own joints where its arcs meet by their common tangent, corners elsewhere."""
+    chain = cs.space_chain(exact_spline)
+    n_flank = 1 if exact_spline else len(cs.flank_chain())
+    smooth = (not exact_spline) and cs.gap_kind == "common tangent"
+    # left flank [0, n), root [n], right flank [n + 1, 2 n + 1), tip [2 n + 1]
+    flags = [smooth and i < n_flank - 1 for i in range(n_flank)] + [False] \
+        + [smooth and i < n_flank - 1 for i in range(n_flank)] + [False]
+    return [Piece(p, f) for p, f in zip(chain, flags)]
 
 
 def cs_outline(cs, exact_spline: bool = False) -> list[Piece]:
