@@ -186,3 +186,27 @@ def test_the_solids_refuse_an_unresolved_automatic_law(reference_design, exact_a
     a = replace(exact_analysis, design=d)
     with pytest.raises(BuildError, match="modification.axial = 'auto'"):
         P.FlexsplineRim(a, part_dims(d, a).flexspline, check=False)
+
+
+def test_check_of_a_modified_design_judges_each_section_with_its_tooth(modified, tmp_path):
+    """``gearcad check`` on a template with ``axial = "auto"`` (it used to stop with "the law
+    is computed by the checks"): the 2D engine checks each section with its own modified
+    tooth (the values the law was solved with: the axial table at z = 0, b/2, b), the mesh
+    check of the lofted rim as built agrees with each within its band, and the set meshes
+    where the unmodified reference interferes 13.7 um."""
+    from gearcad.checks.axial import axial_table
+    from gearcad.checks.pipeline import check_all
+
+    d, a, (mod, how, _) = modified
+    rep = check_all(d, tmp_path, angles=61, progress=None, samples=1001)
+    s = rep["summary"]
+    assert s["verdict"] == "meshes"
+    table = axial_table(d, a.cs, mod, levels=3, angles=61)
+    rows = s["face_width"]
+    assert [r["section"] for r in rows] == ["front", "middle", "rear"]
+    for r, t in zip(rows, table):
+        assert r["clearance_2d"] * 1e3 == pytest.approx(t["min_clearance_um"], abs=1e-9)
+        assert not r["disagrees"], r
+        assert abs(r["clearance_mesh"] - r["clearance_2d"]) <= s["band"] + 1e-9
+    # the allowance (2 um) opens every section
+    assert min(r["clearance_2d"] for r in rows) > 1.5e-3

@@ -40,17 +40,22 @@ def coning_factors(design, cup_length: float | None = None,
 
 
 def coning_check(design, profile, cs, factors, angles: int = 181,
-                 backlash_teeth: int = 10, nominal=None) -> list[dict]:
+                 backlash_teeth: int = 10, nominal=None, engines=None) -> list[dict]:
     """One 2D sweep per section; returns per section its summary and backlash table.
     ``nominal``: ``(engine, sweep)`` of the nominal ``w0`` at the same ``angles`` (the main
-    check's), which a section of factor 1 uses instead of computing the same sweep again."""
+    check's), which a section of factor 1 uses instead of computing the same sweep again.
+    ``engines``: one engine per section (a modified tooth per section,
+    :func:`gearcad.checks.axial.section_engine`) instead of ``profile`` at each ``w0``."""
     out = []
-    for name, f in zip(SECTIONS, factors):
+    for i, (name, f) in enumerate(zip(SECTIONS, factors)):
         var = replace(design, w0=design.w0 * f)
-        if nominal is not None and f == 1.0 and nominal[1].theta.size == angles:
+        if nominal is not None and f == 1.0 and nominal[1].theta.size == angles and \
+                (engines is None or engines[i] is None or engines[i].profile is
+                 nominal[0].profile):
             eng, sw = nominal
         else:
-            eng = ClearanceEngine(profile, cs, make_kinematics(var, "exact"))
+            eng = (engines[i] if engines is not None and engines[i] is not None
+                   else ClearanceEngine(profile, cs, make_kinematics(var, "exact")))
             sw = sweep(eng, angles)
         both = sw.both
         bl = eng.backlash(2 * math.pi * np.arange(backlash_teeth) / design.z1)

@@ -136,7 +136,8 @@ class PartsCheck:
         where = (f"{w.section} section (z = {w.z:.3g} mm), tooth {w.tooth}, {w.flank} flank, "
                  f"WG angle {math.degrees(w.theta):.3f} deg")
         if w.clearance < 0:
-            return (f"the built parts interfere by {w.depth * 1e3:.2f} um at the {where} "
+            # the verdict judges the depth against the tolerance; here it is only a depth
+            return (f"the built parts penetrate {w.depth * 1e3:.2f} um deep at the {where} "
                     f"(band {self.band * 1e3:.3f} um)")
         return (f"the built parts mesh: least clearance {w.clearance * 1e3:.2f} um at the "
                 f"{where} (band {self.band * 1e3:.3f} um)")

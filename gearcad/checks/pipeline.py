@@ -168,8 +168,20 @@ def stage_coning(ctx: CheckContext) -> list:
     factors = s.coning_factors or coning_factors(ctx.design, s.cup_length)
     ctx.say("  check: coning sections " + ", ".join(f"{f:.4f}" for f in factors) + " x w0 ...")
     main = ctx.results.get("sweep_2d")
+    mod = ctx.analysis.modification
+    engines = None
+    if mod is not None and mod.any:
+        from gearcad.checks.axial import section_engine
+        from gearcad.core.modification import section_profile
+
+        # each section's own modified tooth (front, middle and rear end of the face width)
+        b = mod.face_width
+        engines = [section_engine(ctx.design, ctx.analysis.cs,
+                                  section_profile(ctx.design, mod, float(mod.zeta(z))), f)
+                   for z, f in zip((0.0, mod.nominal_z, b), factors)]
     return coning_check(ctx.design, ctx.analysis.profile, ctx.analysis.cs, factors, s.angles,
-                        s.backlash_teeth, nominal=(ctx.engine, main.sweep) if main else None)
+                        s.backlash_teeth, nominal=(ctx.engine, main.sweep) if main else None,
+                        engines=engines)
 
 
 def stage_loaded(ctx: CheckContext):
@@ -616,7 +628,24 @@ def prepare(design: Design, settings: CheckSettings, analysis=None,
         analysis = analyze(design, settings.cs_principle, "envelope", settings.samples)
         contact = None                 # those were of another analysis
     kin = make_kinematics(design, "exact")
-    engine = ClearanceEngine(analysis.profile, analysis.cs, kin)
+    mod = None
+    if "modification" in (design.parts or {}):
+        from gearcad.checks.axial import with_resolved_modification
+
+        # the law of axial = "auto" comes from the 2D engine per section; the parts built
+        # for the mesh check carry it
+        analysis = with_resolved_modification(analysis)
+        mod = analysis.modification
+    if mod is not None and mod.any:
+        from gearcad.checks.axial import section_engine
+        from gearcad.core.modification import section_profile
+
+        # the nominal section as modified (allowance and relief act there too)
+        engine = section_engine(design, analysis.cs,
+                                section_profile(design, mod, float(mod.zeta(mod.nominal_z))),
+                                1.0)
+    else:
+        engine = ClearanceEngine(analysis.profile, analysis.cs, kin)
     ctx = CheckContext(design=design, analysis=analysis, settings=settings, engine=engine,
                        kinematics=kin, say=say, contact=contact)
     ctx.timings["setup"] = time.perf_counter() - t0
