@@ -210,3 +210,27 @@ def test_check_of_a_modified_design_judges_each_section_with_its_tooth(modified,
         assert abs(r["clearance_mesh"] - r["clearance_2d"]) <= s["band"] + 1e-9
     # the allowance (2 um) opens every section
     assert min(r["clearance_2d"] for r in rows) > 1.5e-3
+    # the report states the modification: the law, and the residual clearance per section
+    md = rep["modification"]
+    assert md["law"]["shift_front_um"] == pytest.approx(mod.law.end_values["shift_front"] * 1e3)
+    assert md["margin_um"] == pytest.approx(min(r["min_clearance_um"] for r in md["sections"]))
+    assert md["margin_um"] > 1.8 and len(md["sections"]) == 9
+    page = (tmp_path / "check" / "report.html").read_text(encoding="utf-8")
+    assert "Tooth modification of the flexspline" in page
+    assert f"{md['margin_um']:.3f}" in page
+
+
+def test_design_json_states_the_modification(modified):
+    """design.json carries the resolved law in drawing numbers (what the build writes)."""
+    from gearcad.solids.build import design_record
+    from gearcad.solids.dims import part_dims
+
+    d, a, (mod, _, _) = modified
+    rec = design_record(d, a, part_dims(d, a), {n: {} for n in ("flexspline", "circular_spline",
+                                                            "wave_generator")},
+                        {}, [], (1e-5, 1e-3, 0.1), {})
+    m = rec["modification"]
+    assert m["axial"] == "auto" and m["backlash_allowance_um"] == pytest.approx(2.0)
+    assert m["law"]["shift_rear_um"] == pytest.approx(mod.law.end_values["shift_rear"] * 1e3)
+    assert m["law"]["taper_angle_deg"]["front"] == pytest.approx(
+        mod.law.taper_angles_deg()["front"])

@@ -514,6 +514,14 @@ def report_dict(ctx: CheckContext) -> dict:
         report["contact"] = contact
     from gearcad.core.tooth_data import tooth_data
     report["tooth_data"] = tooth_data(ctx.analysis)
+    mod = ctx.analysis.modification
+    if mod is not None and mod.any:
+        from gearcad.checks.axial import axial_table, modification_record, resolved_for
+
+        _, how, _ = resolved_for(ctx.analysis)
+        report["modification"] = modification_record(
+            d, ctx.analysis.cs, mod, how,
+            axial_table(d, ctx.analysis.cs, mod, angles=s.angles, cup_length=s.cup_length))
     if res.get("loaded") is not None:
         from gearcad.engineering.load import loaded_section
 

@@ -462,6 +462,11 @@ def key_rows(report: dict, contact: list | None) -> list:
         lam = min(c["film_ratio_min"] for c in contact)
         rows.append(["maximum contact pressure p0 [MPa]", _fmt(p0, 1, 0)])
         rows.append(["smallest film ratio h_min / Ra", _fmt(lam, 1, 2)])
+    md = report.get("modification")
+    if md and md.get("margin_um") is not None:
+        rows.append([f"tooth modification: margin over the face width [{MU}]",
+                     f"{md['margin_um']:.3f} ({html.escape(md['axial'])} law, allowance "
+                     f"{md['backlash_allowance_um']:g} {MU})"])
     ld = report.get("loaded")
     if ld:
         k = ld["torsional_stiffness_Nm_per_rad"]
@@ -662,6 +667,10 @@ def _detail_sections(report: dict) -> list[str]:
                           "yes" if r.get("disagrees") else "no"] for r in rows])
         parts.append(_details("The face width: smallest clearance per section (2D engine and "
                               "mesh check of the built parts)", inner))
+    md = report.get("modification")
+    if md:
+        parts.append(_details("Tooth modification of the flexspline (the CS is the nominal one)",
+                              modification_tables(md)))
     ld = report.get("loaded")
     if ld:
         parts.append(_details("Loaded behaviour at the rated torque (gearcad load)",
@@ -677,6 +686,38 @@ def _detail_sections(report: dict) -> list[str]:
         parts.append(_details("3D confirmation (trimesh + python-fcl) and the 2D/3D comparison",
                               inner + mesh_3d_section(m3)))
     return parts
+
+
+def modification_tables(md: dict) -> str:
+    """The modification as a drawing states it (allowance, relief, the axial law per half:
+    end values and taper angles) and the residual clearance per axial section."""
+    law = md["law"]
+    ang = law["taper_angle_deg"]
+    rows = [["backlash allowance [" + MU + "]", f"{md['backlash_allowance_um']:.3f} "
+             f"({html.escape(md['backlash_allowance_on'])})"],
+            ["tip relief depth / length [" + MU + "]",
+             f"{md['tip_relief_um']:.3f} / {md['tip_relief_length_um']:.3f}"],
+            ["axial law", f"{html.escape(md['axial'])} ({html.escape(law['shape'])}), nominal "
+             f"section at z = {md['nominal_section_z_mm']:.3f} mm"],
+            ["radial shift at the front / rear end face [" + MU + "]",
+             f"{law['shift_front_um']:.3f} / {law['shift_rear_um']:.3f}"],
+            ["thinning at the front / rear end face [" + MU + "]",
+             f"{law['thinning_front_um']:.3f} / {law['thinning_rear_um']:.3f}"],
+            ["taper angle of the tip cone, front / rear half [deg]",
+             f"{ang['front']:.5f} / {ang['rear']:.5f}"]]
+    if md.get("margin_um") is not None:
+        rows.append(["margin: the smallest clearance over the sections [" + MU + "]",
+                     f"{md['margin_um']:.3f}"])
+    out = _table(["quantity", "value"], rows)
+    secs = md.get("sections") or []
+    if secs:
+        out += _table(["z [mm]", "w0 factor", f"shift [{MU}]", f"thinning [{MU}]",
+                       f"min clearance [{MU}]", "worst flank"],
+                      [[_fmt(r["z_mm"], 1.0, 3), _fmt(r["w0_factor"], 1.0, 4),
+                        _fmt(r["shift_um"], 1.0, 3), _fmt(r["thinning_um"], 1.0, 3),
+                        _fmt(r["min_clearance_um"], 1.0, 3), html.escape(r["worst_flank"])]
+                       for r in secs])
+    return out
 
 
 SERIES_NAMES = {"cs": "circular_spline"}

@@ -112,6 +112,11 @@ def design_record(design, analysis, dims, solids, checks, files, stl_tol, timing
         "cs_flank": cs.as_dict(),
         "arc_gap_mm": cs.gap, "arc_gap_kind": cs.gap_kind,
         "part_dims": dims.as_dict(),
+        # the tooth modification the flexspline carries, in numbers a drawing can carry (um,
+        # um per mm, the taper angles in degrees); None without one
+        "modification": (analysis.modification.as_dict()
+                         if analysis.modification is not None and analysis.modification.any
+                         else None),
         "outline_checks": checks,
         "solids": solids,
         "stl": {"flank_tolerance_mm": stl_tol[0], "body_tolerance_mm": stl_tol[1],
