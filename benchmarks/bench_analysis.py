@@ -35,7 +35,7 @@ import types
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-REFERENCE = ROOT / "templates" / "hd20-i80-reference.toml"
+REFERENCE = ROOT / "templates" / "hd20-i80-published.toml"
 
 PROBE = """
 import json, sys, time

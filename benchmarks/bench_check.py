@@ -26,7 +26,7 @@ from gearcad.files.templates import load_design
 from gearcad.core.geometry2d import chain_points
 from gearcad.core.kinematics import make_kinematics
 
-REFERENCE = Path(__file__).resolve().parents[1] / "templates" / "hd20-i80-reference.toml"
+REFERENCE = Path(__file__).resolve().parents[1] / "templates" / "hd20-i80-published.toml"
 
 
 def baseline(engine, pairs, chord=1e-4):

@@ -26,7 +26,7 @@ from gearcad.core.kinematics import make_kinematics
 from gearcad.core.meshing_equation import envelope_equation
 from gearcad.core.profile import ToothProfile
 
-REFERENCE = Path(__file__).resolve().parents[1] / "templates" / "hd20-i80-reference.toml"
+REFERENCE = Path(__file__).resolve().parents[1] / "templates" / "hd20-i80-published.toml"
 
 
 def baseline(design, profile, s, cells=DEFAULT_SCAN):

@@ -18,7 +18,7 @@ from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-REFERENCE = ROOT / "templates" / "hd20-i80-reference.toml"
+REFERENCE = ROOT / "templates" / "hd20-i80-published.toml"
 
 
 def _median(fn, repeat):

@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-REFERENCE = ROOT / "templates" / "hd20-i80-reference.toml"
+REFERENCE = ROOT / "templates" / "hd20-i80-published.toml"
 RECORD = "family-member.json"
 
 

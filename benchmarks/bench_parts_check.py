@@ -59,7 +59,7 @@ def timing() -> None:
     from gearcad.core.analysis import analyze
     from gearcad.files.templates import load_design
 
-    ref = load_design(ROOT / "templates" / "hd20-i80-reference.toml")
+    ref = load_design(ROOT / "templates" / "hd20-i80-published.toml")
     for d in (ref, dataclasses.replace(ref, name="three-lobe", lobes=3, z2=163)):
         a = analyze(d)
         fs, cs = build(a)

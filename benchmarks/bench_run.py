@@ -35,7 +35,7 @@ from collections import Counter
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-REFERENCE = ROOT / "templates" / "hd20-i80-reference.toml"
+REFERENCE = ROOT / "templates" / "hd20-i80-published.toml"
 
 PY_GEARWORKS = """
 import sys, build123d as bd, py_gearworks as pg

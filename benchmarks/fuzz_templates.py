@@ -32,7 +32,7 @@ from pathlib import Path
 
 import tomli_w
 
-REFERENCE = Path(__file__).resolve().parents[1] / "templates" / "hd20-i80-reference.toml"
+REFERENCE = Path(__file__).resolve().parents[1] / "templates" / "hd20-i80-published.toml"
 
 KINDS = ("delete_key", "duplicate_key", "change_type", "nan", "infinity", "zero", "negative",
          "huge", "tiny", "huge_integer", "long_string", "non_ascii", "extra_section",

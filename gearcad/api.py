@@ -457,7 +457,7 @@ def design(size: float, ratio: float, lobes: int = 2, *, model: str | None = Non
 
     say = progress or (lambda *_: None)
     if base is None:
-        base = Path(__file__).resolve().parents[1] / "templates" / "hd20-i80-reference.toml"
+        base = Path(__file__).resolve().parents[1] / "templates" / "hd20-i80-published.toml"
     raw = base if isinstance(base, dict) else read_toml(Path(base))
     objective = (objective,) if isinstance(objective, str) else tuple(objective)
     req = syn.make_request(raw, size, ratio, lobes, model, objective, margin, name,

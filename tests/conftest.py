@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-REFERENCE = ROOT / "templates" / "hd20-i80-reference.toml"
+REFERENCE = ROOT / "templates" / "hd20-i80-published.toml"   # the design as published
 DATA = Path(__file__).resolve().parent / "data"   # copied from shared/data
 
 os.environ.setdefault("MPLBACKEND", "Agg")

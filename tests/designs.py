@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-REFERENCE = Path(__file__).resolve().parents[1] / "templates" / "hd20-i80-reference.toml"
+REFERENCE = Path(__file__).resolve().parents[1] / "templates" / "hd20-i80-published.toml"
 M_REF = 0.3175
 
 

@@ -31,7 +31,7 @@ def test_summary(run_analyze):
 def test_json_contract(run_analyze):
     r, js, _ = run_analyze
     data = json.loads(js.read_text())
-    assert data["name"] == "hd20-i80-reference"
+    assert data["name"] == "hd20-i80-published"
     assert data["principle"] == "exact" and data["theory"] == "envelope"
     d = data["derived"]
     assert d["r_m"] == pytest.approx(24.69) and d["w0"] == pytest.approx(0.3175)

@@ -34,13 +34,18 @@ def _template(tmp_path, reference_path, name="words", **sections) -> Path:
 
 @pytest.fixture(scope="module")
 def hd20_i100():
-    """hd20-i100 of templates/family-size20-ratios.toml: the fitted CS arcs are bridged by a
-    common tangent (a 0.69 um gap), the flank as built lies 0.069 um from the exact
-    conjugate."""
+    """hd20-i100 of templates/family-size20-ratios.toml (its tooth unmodified): the fitted CS
+    arcs are bridged by a common tangent (a 0.69 um gap), the flank as built lies 0.069 um
+    from the exact conjugate."""
     from gearcad.family.members import load_family
 
+    import dataclasses
+
     fam = load_family(ROOT / "templates" / "family-size20-ratios.toml")
-    return next(m.design for m in fam.members if m.design.name == "hd20-i100")
+    d = next(m.design for m in fam.members if m.design.name == "hd20-i100")
+    # the member without the reference template's tooth modification: the tooth as scaled
+    return dataclasses.replace(d, parts={k: v for k, v in d.parts.items()
+                                         if k != "modification"})
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ from gearcad.files.templates import load_design, read_toml
 
 from pathlib import Path
 
-REFERENCE = Path(__file__).resolve().parents[1] / "templates" / "hd20-i80-reference.toml"
+REFERENCE = Path(__file__).resolve().parents[1] / "templates" / "hd20-i80-published.toml"
 
 
 def _rechecked(path):

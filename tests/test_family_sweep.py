@@ -122,8 +122,9 @@ def test_expanded_members_carry_no_float_noise(tmp_path, reference_path):
     # the reference ratio 80 at size 20 is the base design itself
     ref = next(m for m in fam.members if m.name == "hd20-i80")
     base = load_family(reference_path.parent / "hd-i80-family.toml").members[1]
+    # (the shipped family's base is the reference template, which adds its [modification])
     assert {k: v for k, v in ref.raw.items() if k != "name"} == \
-        {k: v for k, v in base.raw.items() if k != "name"}
+        {k: v for k, v in base.raw.items() if k not in ("name", "modification")}
 
 
 def test_bad_sweeps_are_named(tmp_path, reference_path):

@@ -222,7 +222,7 @@ def test_run_exact_spline_flag_builds_and_records_the_spline(reference_path, tmp
     assert not load_design(reference_path).parts.get("circular_spline", {}).get("exact_spline")
     rc = main(["run", str(reference_path), "--out", str(tmp_path), "--exact-spline",
                "--formats", "step", "--no-3d", "--angles", "7"])
-    out = tmp_path / "hd20-i80-reference"
+    out = tmp_path / "hd20-i80-published"
     assert rc in (0, 3)
     record = json.loads((out / "design.json").read_text())
     assert record["solids"]["circular_spline"]["flanks"] == "exact spline"

@@ -1,4 +1,4 @@
-"""Golden figures: every figure the README's "The reference design in numbers" table prints is
+"""Golden figures: every figure the README's "The published design in numbers" table prints is
 computed here and must read, at the precision printed, exactly as the README has it; and each
 is held against the independent source its row names (a published value, the brute force, a
 closed form, the independent conjugate points).
@@ -32,7 +32,8 @@ def readme_rows(marker: str = "golden") -> dict[str, tuple[str, str]]:
     for line in block.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         if len(cells) == 3 and not set(cells[0]) <= set("-: ") and cells[0] not in ("figure",
-                                                                                   "design"):
+                                                                                   "design",
+                                                                                   "section"):
             rows[cells[0]] = (cells[1], cells[2])
     return rows
 
@@ -193,3 +194,41 @@ def test_the_anchor_table_reads_as_gearcad_load_computes_it():
         k = s["torsional_stiffness_Nm_per_rad"]
         assert rows[name][0] == " / ".join(sci(k[n]) for n in ("K1", "K2", "K3")), name
         assert s["dominant_compliance"] == "diaphragm"
+
+
+# the tooth modification of the reference template, before (published) and after
+
+
+def test_the_modification_table_reads_as_the_2d_engine_computes_it(reference_design,
+                                                                   exact_analysis):
+    """Before: the published design's coning sections; after: the reference template (the
+    published design with its [modification]) per section, the margin over 9 sections and
+    the law, at the precision printed."""
+    from pathlib import Path
+
+    import gearcad
+    from gearcad.checks.axial import axial_table
+    from gearcad.checks.coning import coning_check, coning_factors
+
+    rows = readme_rows("golden-modification")
+    ref = gearcad.load_design(Path(__file__).resolve().parents[1] / "templates"
+                              / "hd20-i80-reference.toml")
+    a = gearcad.analyze(ref)
+    mod = a.modification
+    assert mod.resolved and mod.backlash_allowance == pytest.approx(2e-3)
+    before = coning_check(reference_design, exact_analysis.profile, exact_analysis.cs,
+                          coning_factors(reference_design), 181)
+    after = axial_table(ref, a.cs, mod, levels=3, angles=181)
+    for name, b, t in zip(("front", "middle", "rear"), before, after):
+        key = next(k for k in rows if k.startswith(name))
+        assert key == f"{name} (z = {t['z_mm']:.3g} mm, w0 x {t['w0_factor']:.4f})"
+        assert rows[key] == (f"{b['min_clearance'] * 1e3:.3f} µm",
+                             f"{t['min_clearance_um']:.3f} µm")
+    margin = min(r["min_clearance_um"] for r in axial_table(ref, a.cs, mod, angles=181))
+    assert rows["smallest over 9 sections (the margin)"][1] == f"{margin:.3f} µm"
+    e = mod.law.end_values
+    assert rows["law: radial shift at the front / rear end face"][1] == \
+        f"{e['shift_front'] * 1e3:.1f} / {e['shift_rear'] * 1e3:.1f} µm"
+    ang = mod.law.taper_angles_deg()
+    assert rows["taper angle of the tip cone, front / rear half"][1] == \
+        f"{ang['front']:.4f} / {ang['rear']:.4f} deg"

@@ -142,7 +142,7 @@ def _latin1(path, ref):
     (_random_bytes, "binary file"),
     (_high_bytes, "not UTF-8"),
     (_utf16, "UTF-16"),
-    (_latin1, "not UTF-8 text (byte 0xe8 at line 11)"),
+    (_latin1, "not UTF-8 text (byte 0xe8 at line 15)"),
     (lambda p, ref: p.write_bytes(b""), "is empty"),
     (lambda p, ref: p.write_text("\n  \n\t\n"), "is empty"),
     (lambda p, ref: p.write_text("# " + "x" * 1_100_000 + "\n"), "larger than the limit"),
@@ -327,7 +327,7 @@ def test_a_symlinked_design_folder_leading_outside_is_refused(reference_path, tm
     root, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
     root.mkdir()
     elsewhere.mkdir()
-    (root / "hd20-i80-reference").symlink_to(elsewhere)
+    (root / "hd20-i80-published").symlink_to(elsewhere)
     before = tree(tmp_path)
     err = one_line_exit_2(["run", reference_path, "--out", root, "--skip-build",
                            "--skip-check", "--samples", "101"], capsys, "symbolic link")
@@ -339,12 +339,12 @@ def test_a_symlinked_file_in_the_folder_is_replaced_not_written_through(referenc
                                                                         tmp_path, capsys):
     root, victim = tmp_path / "out", tmp_path / "victim.json"
     victim.write_text("keep me")
-    (root / "hd20-i80-reference").mkdir(parents=True)
-    (root / "hd20-i80-reference" / "analysis.json").symlink_to(victim)
+    (root / "hd20-i80-published").mkdir(parents=True)
+    (root / "hd20-i80-published" / "analysis.json").symlink_to(victim)
     assert main(["run", str(reference_path), "--out", str(root), "--skip-build",
                  "--skip-check", "--samples", "101"]) == 0
     assert victim.read_text() == "keep me"
-    written = root / "hd20-i80-reference" / "analysis.json"
+    written = root / "hd20-i80-published" / "analysis.json"
     assert not written.is_symlink() and json.loads(written.read_text())["name"]
 
 
@@ -354,10 +354,10 @@ def test_dotdot_in_out_is_resolved_once_and_nothing_goes_outside(reference_path,
     monkeypatch.chdir(tmp_path / "a")
     assert main(["run", str(reference_path), "--out", "../b/../c", "--skip-build",
                  "--skip-check", "--samples", "101"]) == 0
-    assert sorted(tree(tmp_path)) == ["a", "c", "c/hd20-i80-reference",
-                                      "c/hd20-i80-reference/analysis.json",
-                                      "c/hd20-i80-reference/conjugate.png",
-                                      "c/hd20-i80-reference/result.json"]
+    assert sorted(tree(tmp_path)) == ["a", "c", "c/hd20-i80-published",
+                                      "c/hd20-i80-published/analysis.json",
+                                      "c/hd20-i80-published/conjugate.png",
+                                      "c/hd20-i80-published/result.json"]
 
 
 def test_every_writer_refuses_a_path_outside_the_active_root(tmp_path):
@@ -385,17 +385,17 @@ def test_out_that_is_a_file_is_one_line(reference_path, tmp_path, capsys):
 
 
 def test_a_design_loads_after_all_of_this(reference_path):
-    assert load_design(reference_path).name == "hd20-i80-reference"
+    assert load_design(reference_path).name == "hd20-i80-published"
 
 
 def test_a_planted_lock_link_is_not_followed(reference_path, tmp_path, capsys):
     root = tmp_path / "out"
     root.mkdir()
-    (root / ".hd20-i80-reference.gearcad.lock").symlink_to(tmp_path / "created-outside")
+    (root / ".hd20-i80-published.gearcad.lock").symlink_to(tmp_path / "created-outside")
     one_line_exit_2(["run", reference_path, "--out", root, "--skip-build", "--skip-check",
                      "--samples", "101"], capsys, "cannot open the lock")
     assert not (tmp_path / "created-outside").exists()
-    assert sorted(os.listdir(root)) == [".hd20-i80-reference.gearcad.lock"]
+    assert sorted(os.listdir(root)) == [".hd20-i80-published.gearcad.lock"]
 
 
 def test_an_out_the_system_refuses_is_one_line(reference_path, capsys):

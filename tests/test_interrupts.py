@@ -14,7 +14,7 @@ import pytest
 
 from gearcad.files import outputs
 
-NAME = "hd20-i80-reference"
+NAME = "hd20-i80-published"
 pytest.importorskip("build123d")
 
 

@@ -192,6 +192,6 @@ def test_skip_load_leaves_the_loaded_section_out(reference_path, tmp_path):
 
     assert main(["run", str(reference_path), "--out", str(tmp_path), "--skip-build", "--no-3d",
                  "--angles", "7", "--samples", "201", "--skip-load"]) in (0, 3)
-    rep = json.loads((tmp_path / "hd20-i80-reference" / "check" / "report.json").read_text())
+    rep = json.loads((tmp_path / "hd20-i80-published" / "check" / "report.json").read_text())
     assert "loaded" not in rep and "tooth_data" in rep
-    assert not (tmp_path / "hd20-i80-reference" / "check" / "loaded.png").exists()
+    assert not (tmp_path / "hd20-i80-published" / "check" / "loaded.png").exists()

@@ -85,7 +85,7 @@ def test_exit_status_and_verdict_line(tmp_path, reference_path, capsys):
     assert last.startswith("VERDICT: interferes.") and "um deep" in last and "tooth" in last
     assert "front section" in last and "whole face width" in last
     assert any(ln.startswith("  section front: 2D") for ln in out)
-    rep = json.loads((tmp_path / "hd20-i80-reference" / "check" / "report.json").read_text())
+    rep = json.loads((tmp_path / "hd20-i80-published" / "check" / "report.json").read_text())
     s = rep["summary"]
     assert s["verdict"] == "interferes" and s["coning_verdict"] == "interferes"
     assert s["design_verdict"] == "meshes" and s["worst"]["section"] == "front"

@@ -26,7 +26,7 @@ def add_arguments(p) -> None:
                    help="um: largest fit deviation of the CS arcs from the exact conjugate")
     p.add_argument("--from", dest="base", default=None, metavar="T.toml",
                    help="base template whose tooth is scaled to the module (default: "
-                        "templates/hd20-i80-reference.toml)")
+                        "templates/hd20-i80-published.toml)")
     p.add_argument("--name", default=None, help="design name (default hd<size>-i<ratio>)")
     p.add_argument("--budget-evals", type=count(1, 10**6), default=480, metavar="N",
                    help="stop after N evaluations")
