@@ -163,8 +163,8 @@ def test_the_loaded_table_reads_as_gearcad_load_computes_it(exact_analysis):
 
 # the other catalogue anchors (family members)
 
-ANCHOR_MEMBERS = {"hd20-i50": "hd-i80-family.toml", "hd14-i80": "hd-i80-family.toml",
-                  "hd32-i100": "family-ratio100-sizes.toml"}
+ANCHOR_MEMBERS = {"hd20-i80-reference": None, "hd20-i50": "hd-i80-family.toml",
+                  "hd14-i80": "hd-i80-family.toml", "hd32-i100": "family-ratio100-sizes.toml"}
 
 
 def test_the_anchor_table_reads_as_gearcad_load_computes_it():
@@ -186,14 +186,20 @@ def test_the_anchor_table_reads_as_gearcad_load_computes_it():
         e = int(e)
         if e == 3:                          # the catalogue's own form: 0.47e4
             return f"{v / 1e4:.2f}e4"
-        return f"{float(m):.2g}e{e}"
+        return f"{float(m):.1f}e{e}"
 
     for name, fam in ANCHOR_MEMBERS.items():
-        member = {m.name: m for m in load_family(root / fam).members}[name]
-        s = loaded_section(gearcad.load(gearcad.analyze(member.design)))
+        if fam is None:
+            design = gearcad.load_design(root / f"{name}.toml")
+        else:
+            design = {m.name: m for m in load_family(root / fam).members}[name].design
+        assert "modification" in design.parts      # each carries the reference's modification
+        s = loaded_section(gearcad.load(gearcad.analyze(design)))
         k = s["torsional_stiffness_Nm_per_rad"]
         assert rows[name][0] == " / ".join(sci(k[n]) for n in ("K1", "K2", "K3")), name
         assert s["dominant_compliance"] == "diaphragm"
+        if fam is None:                   # the sentence below the table
+            assert f"{s['lost_motion_arcmin']:.2f}" == "0.78"
 
 
 # the tooth modification of the reference template, before (published) and after

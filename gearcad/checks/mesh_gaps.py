@@ -31,9 +31,19 @@ class GapMap:
 
 
 def gap_map(analysis, angles: int = 24, reach: float = 0.03) -> GapMap:
-    """Gaps of all teeth at ``angles`` WG turns over one lobe period, both flanks."""
+    """Gaps of all teeth at ``angles`` WG turns over one lobe period, both flanks (the
+    nominal section's tooth as modified where the design carries a modification)."""
     d = analysis.design
-    engine = ClearanceEngine(analysis.profile, analysis.cs, make_kinematics(d, "exact"))
+    mod = analysis.modification
+    if mod is not None and mod.any:
+        from gearcad.checks.axial import section_engine
+        from gearcad.core.modification import section_profile
+
+        # the nominal section's tooth as modified (the backlash allowance opens every gap)
+        engine = section_engine(d, analysis.cs, section_profile(
+            d, mod, float(mod.zeta(mod.nominal_z))), 1.0)
+    else:
+        engine = ClearanceEngine(analysis.profile, analysis.cs, make_kinematics(d, "exact"))
     sw = sweep(engine, angles)
     teeth = sw.teeth
     # one tooth of each class that stands at the same place of the lobe pattern: the sweep

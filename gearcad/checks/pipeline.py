@@ -247,7 +247,10 @@ def coning_verdict(ctx: CheckContext) -> dict:
             f"{worst['section']} section (w0 x {worst['factor']:.4f}) at {where}, beyond "
             f"{r.tolerance_text}" if bad else
             f"coning sections mesh: worst penetration {worst['max_penetration'] * 1e3:.3f} um "
-            f"({worst['section']} section) within {r.tolerance_text}")
+            f"({worst['section']} section) within {r.tolerance_text}"
+            if worst["min_clearance"] < 0 else
+            f"coning sections mesh: smallest clearance {worst['min_clearance'] * 1e3:+.3f} um "
+            f"({worst['section']} section), no penetration")
     return {"verdict": INTERFERES if bad else MESHES, "text": text,
             "max_penetration": worst["max_penetration"], "section": worst["section"]}
 

@@ -454,7 +454,9 @@ def key_rows(report: dict, contact: list | None) -> list:
             val = "&ndash;" if r is None else (f"{_fmt(r[0], UM, 3)} &hellip; {_fmt(r[1], UM, 3)}"
                                                f" (teeth {tt[0]}&ndash;{tt[1]})")
             rows.append([f"backlash, {role} flank ({rng[role]}) [{MU}]", val])
-    rows.append(["teeth in contact over the WG turn (min / max)",
+    tol = report["settings"].get("contact_tol")
+    rows.append([(f"teeth within {tol * UM:g} {MU} of contact, unloaded, over the WG turn "
+                  f"(min / max)" if tol else "teeth in contact over the WG turn (min / max)"),
                  f"{s['teeth_in_contact_min']} / {s['teeth_in_contact_max']} of "
                  f"{report['settings']['teeth']}"])
     if contact:
