@@ -194,7 +194,10 @@ def test_the_anchor_table_reads_as_gearcad_load_computes_it():
         else:
             design = {m.name: m for m in load_family(root / fam).members}[name].design
         assert "modification" in design.parts      # each carries the reference's modification
-        s = loaded_section(gearcad.load(gearcad.analyze(design)))
+        # the core analysis: the nominal section the load model takes needs no axial law
+        from gearcad.core.analysis import analyze
+
+        s = loaded_section(gearcad.load(analyze(design)))
         k = s["torsional_stiffness_Nm_per_rad"]
         assert rows[name][0] == " / ".join(sci(k[n]) for n in ("K1", "K2", "K3")), name
         assert s["dominant_compliance"] == "diaphragm"

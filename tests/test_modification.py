@@ -188,7 +188,8 @@ def test_the_solids_refuse_an_unresolved_automatic_law(reference_design, exact_a
         P.FlexsplineRim(a, part_dims(d, a).flexspline, check=False)
 
 
-def test_check_of_a_modified_design_judges_each_section_with_its_tooth(modified, tmp_path):
+def test_check_of_a_modified_design_judges_each_section_with_its_tooth(modified, lofted,
+                                                                      tmp_path):
     """``gearcad check`` on a template with ``axial = "auto"`` (it used to stop with "the law
     is computed by the checks"): the 2D engine checks each section with its own modified
     tooth (the values the law was solved with: the axial table at z = 0, b/2, b), the mesh
@@ -198,7 +199,10 @@ def test_check_of_a_modified_design_judges_each_section_with_its_tooth(modified,
     from gearcad.checks.pipeline import check_all
 
     d, a, (mod, how, _) = modified
-    rep = check_all(d, tmp_path, angles=61, progress=None, samples=1001)
+    # the lofted rim built above is the flexspline the mesh check reads (its toothed band is
+    # all the mesh check sections)
+    rep = check_all(d, tmp_path, angles=61, progress=None, samples=1001, angles_3d=13,
+                    built={"flexspline": lofted[1]})
     s = rep["summary"]
     assert s["verdict"] == "meshes"
     table = axial_table(d, a.cs, mod, levels=3, angles=61)

@@ -35,6 +35,11 @@ def gap_map(analysis, angles: int = 24, reach: float = 0.03) -> GapMap:
     nominal section's tooth as modified where the design carries a modification)."""
     d = analysis.design
     mod = analysis.modification
+    if mod is None and "modification" in (d.parts or {}):
+        from gearcad.core.modification import modification_of
+
+        # the nominal section needs no axial law (it is zero there): allowance and relief
+        mod = modification_of(d)
     if mod is not None and mod.any:
         from gearcad.checks.axial import section_engine
         from gearcad.core.modification import section_profile
