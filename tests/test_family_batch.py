@@ -19,7 +19,7 @@ from gearcad.family.executors import run_command
 from gearcad.family.manifest import COMPLETED, TIMING_COLUMNS
 from gearcad.family.runner import RECORD, classify, member_warnings
 
-LIGHT = ["--skip-build", "--no-3d", "--angles", "15", "--samples", "201"]
+LIGHT = ["--skip-build", "--no-3d", "--skip-load", "--angles", "15", "--samples", "201"]
 SWEPT = [f"i{r}-k{k}" for r in (50, 80, 100) for k in ("1", "1.05")]
 
 

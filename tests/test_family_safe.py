@@ -192,7 +192,8 @@ def test_ctrl_c_stops_the_members_running_on_a_cluster(tmp_path, reference_path,
     them, the member processes on the worker stop, and nothing is written for them."""
     fam = _family(tmp_path, reference_path, ("a", "b"))
     out = tmp_path / "out"
-    proc = subprocess.Popen(_cmd(fam, out, "--skip-build", "--no-3d", "--samples", "201",
+    proc = subprocess.Popen(_cmd(fam, out, "--skip-build", "--no-3d", "--skip-load",
+                                 "--samples", "201",
                                  "--angles", "181", "--scheduler", scheduler),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     # both members run on the worker

@@ -669,18 +669,14 @@ def _detail_sections(report: dict) -> list[str]:
                           "yes" if r.get("disagrees") else "no"] for r in rows])
         parts.append(_details("The face width: smallest clearance per section (2D engine and "
                               "mesh check of the built parts)", inner))
-    md = report.get("modification")
-    if md:
-        parts.append(_details("Tooth modification of the flexspline (the CS is the nominal one)",
-                              modification_tables(md)))
-    ld = report.get("loaded")
-    if ld:
-        parts.append(_details("Loaded behaviour at the rated torque (gearcad load)",
-                              loaded_tables(ld)))
-    td = report.get("tooth_data")
-    if td:
-        parts.append(_details("Tooth data and inspection dimensions (as in tooth_data.json)",
-                              tooth_data_table(td)))
+    for key, title, render in (
+            ("modification", "Tooth modification of the flexspline (the CS is the nominal one)",
+             modification_tables),
+            ("loaded", "Loaded behaviour at the rated torque (gearcad load)", loaded_tables),
+            ("tooth_data", "Tooth data and inspection dimensions (as in tooth_data.json)",
+             tooth_data_table)):
+        if report.get(key):
+            parts.append(_details(title, render(report[key])))
     m3 = report.get("mesh_3d")
     if m3:
         st = s.get("mesh_3d")
