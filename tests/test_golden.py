@@ -33,7 +33,8 @@ def readme_rows(marker: str = "golden") -> dict[str, tuple[str, str]]:
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         if len(cells) == 3 and not set(cells[0]) <= set("-: ") and cells[0] not in ("figure",
                                                                                    "design",
-                                                                                   "section"):
+                                                                                   "section",
+                                                                                   "minimum clearance of the toleranced FS"):
             rows[cells[0]] = (cells[1], cells[2])
     return rows
 
@@ -241,3 +242,36 @@ def test_the_modification_table_reads_as_the_2d_engine_computes_it(reference_des
     ang = mod.law.taper_angles_deg()
     assert rows["taper angle of the tip cone, front / rear half"][1] == \
         f"{ang['front']:.4f} / {ang['rear']:.4f} deg"
+
+
+def test_the_monte_carlo_table_reads_as_the_sensitivity_study_computes_it():
+    """The same 200 seeded draws measured without and with the reference's modification, at
+    the precision printed; paired, the modification moves every draw by 2 to 3 um."""
+    import dataclasses
+    from pathlib import Path
+
+    import gearcad
+    from gearcad.checks.clearance import lobe_min_clearance
+    from gearcad.engineering.sensitivity import sensitivity
+
+    ref = gearcad.load_design(Path(__file__).resolve().parents[1] / "templates"
+                              / "hd20-i80-reference.toml")
+
+    def measure(nominal, a):
+        plain = dataclasses.replace(a.design, parts={k: v for k, v in a.design.parts.items()
+                                                     if k != "modification"})
+        return {"without": lobe_min_clearance(a.profile, nominal.cs, plain),
+                "with": lobe_min_clearance(a.profile, nominal.cs, a.design)}
+
+    s = sensitivity(ref, "exact", 401, monte_carlo=200, seed=1, measure=measure)
+    rows = readme_rows("golden-mc")
+    got = {}
+    for key in ("without", "with"):
+        v = np.array(s.monte_carlo[key]["values"]) * 1e3
+        got[key] = (f"{v.mean():.2f} µm ({v.std(ddof=1):.2f} µm)", f"{100 * (v < 0).mean():.0f} %")
+    assert rows["mean (std)"] == (got["without"][0], got["with"][0])
+    assert rows["draws below zero"] == (got["without"][1], got["with"][1])
+    d = np.array(s.monte_carlo["with"]["values"]) - np.array(s.monte_carlo["without"]["values"])
+    # the allowance adds its 2 um to every draw, the 1 um tip relief up to 1 um more where the
+    # tip corner governs
+    assert np.all(d * 1e3 >= 2.0 - 1e-6) and np.all(d * 1e3 <= 3.0 + 1e-6)
