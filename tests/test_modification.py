@@ -238,3 +238,40 @@ def test_design_json_states_the_modification(modified):
     assert m["law"]["shift_rear_um"] == pytest.approx(mod.law.end_values["shift_rear"] * 1e3)
     assert m["law"]["taper_angle_deg"]["front"] == pytest.approx(
         mod.law.taper_angles_deg()["front"])
+
+
+def test_dxf_carries_each_section_of_the_modified_tooth(modified, tmp_path):
+    """profiles.dxf of the modified reference: one closed FS_TOOTH_Z<z> layer per section the
+    rim is built through (front end, nominal, rear end); each tooth's tip circle passes
+    through its section's tip corner (the relieved, thinned corner of the core's section
+    profile, moved along the tooth axis by the law's radial shift at that z), to 1 nm."""
+    import ezdxf
+
+    from gearcad.solids.export import export_dxf, read_dxf_chains
+
+    d, a, (mod, _, _) = modified
+    path = export_dxf(a, tmp_path / "profiles.dxf")
+    chains = read_dxf_chains(path)
+    names = sorted(n for n in chains if n.startswith("FS_TOOTH_Z"))
+    assert names == ["FS_TOOTH_Z0_000", "FS_TOOTH_Z2_540", "FS_TOOTH_Z5_080"]
+    from gearcad.core.modification import section_profile
+
+    msp = ezdxf.readfile(str(path)).modelspace()
+    for name in names:
+        ch = chains[name]
+        assert set(ch["types"]) <= {"ARC", "LINE"} and ch["n"] >= 7
+        ends = np.array([q for seg in ch["segments"] for q in seg])
+        for q in ends:                                  # one closed chain: ends meet in pairs
+            assert (np.hypot(*(ends - q).T) < 1e-9).sum() == 2
+        z = float(name[len("FS_TOOTH_Z"):].replace("_", "."))
+        prof = section_profile(d, mod, float(mod.zeta(z)))
+        corner = prof.tip_corner if getattr(prof, "tip_corner", None) else prof.A
+        # the tip circle arc is the one centred on the gear axis with the largest radius
+        tip = max(e.dxf.radius for e in msp if e.dxf.layer == name and e.dxftype() == "ARC"
+                  and math.hypot(e.dxf.center.x, e.dxf.center.y) < 1e-9)
+        assert tip == pytest.approx(math.hypot(corner[0], corner[1] + d.r_m), abs=1e-6)
+        if z == 0.0:                    # the front end face: 27 um lower than the nominal
+            nominal = section_profile(d, mod, 0.0)
+            nc = nominal.tip_corner if getattr(nominal, "tip_corner", None) else nominal.A
+            drop = math.hypot(nc[0], nc[1] + d.r_m) - tip
+            assert drop == pytest.approx(-mod.section(float(mod.zeta(z)))[0], rel=1e-3)

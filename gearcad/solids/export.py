@@ -331,7 +331,10 @@ def export_dxf(analysis, path) -> Path:
     """FS and CS tooth outlines in the gear frame (mm), as closed chains of ARC and LINE
     entities: layer FS_TOOTH (tooth 0 closed by its root circle), CS_SPACE (tooth space 0
     closed by the tip circle), FS_OUTLINE and CS_OUTLINE (the whole toothed outlines of the FS
-    rim and of the CS ring, for wire EDM). The CS always uses the fitted arcs."""
+    rim and of the CS ring, for wire EDM). The CS always uses the fitted arcs. A modified
+    flexspline adds FS_TOOTH_Z<z> per section it is built through (z in mm from the front end
+    face, the point written as an underscore): tooth 0 of that section, closed by its root
+    circle."""
     import ezdxf
 
     from gearcad.solids.outline import cs_outline, cs_space_closed, fs_outline, fs_tooth_closed
@@ -344,8 +347,22 @@ def export_dxf(analysis, path) -> Path:
               "CS_SPACE": cs_space_closed(analysis.cs),
               "FS_OUTLINE": fs_outline(analysis.profile, d.r_m, d.z1),
               "CS_OUTLINE": cs_outline(analysis.cs)}
-    for i, (name, pieces) in enumerate(layers.items()):
-        doc.layers.add(name, color=[1, 3, 5, 6][i])
+    colors = {"FS_TOOTH": 1, "CS_SPACE": 3, "FS_OUTLINE": 5, "CS_OUTLINE": 6}
+    mod = analysis.modification
+    if mod is not None and mod.any:
+        # the modified flexspline: tooth 0 of each section it is built through
+        from gearcad.core.modification import section_profile
+        from gearcad.solids.dims import part_dims
+        from gearcad.solids.modified import section_positions, section_tooth_closed
+
+        b = part_dims(d, analysis).flexspline.face_width
+        for z in section_positions(mod, b):
+            name = f"FS_TOOTH_Z{z:.3f}".replace(".", "_")
+            layers[name] = section_tooth_closed(section_profile(d, mod, float(mod.zeta(z))),
+                                                d.r_m)
+            colors[name] = 2
+    for name, pieces in layers.items():
+        doc.layers.add(name, color=colors[name])
         _add_chain(msp, pieces, name)
     with atomic_path(path) as tmp:
         doc.saveas(tmp)
@@ -353,13 +370,13 @@ def export_dxf(analysis, path) -> Path:
 
 
 def read_dxf_chains(path) -> dict:
-    """Re-read a profiles.dxf: per layer, (entity types, largest endpoint gap when the
-    entities are chained in file order, closed)."""
+    """Re-read a profiles.dxf: per layer that holds entities, the entity types, their count
+    and each entity's end points (None for another entity type)."""
     import ezdxf
 
     doc = ezdxf.readfile(str(path))
     out = {}
-    for layer in ("FS_TOOTH", "CS_SPACE", "FS_OUTLINE", "CS_OUTLINE"):
+    for layer in dict.fromkeys(e.dxf.layer for e in doc.modelspace()):
         ents = [e for e in doc.modelspace() if e.dxf.layer == layer]
         segs = []
         for e in ents:

@@ -40,6 +40,26 @@ def section_tooth_pieces(profile, r_m: float) -> list[Piece]:
     return out
 
 
+def section_positions(mod, face_width: float) -> list[float]:
+    """Axial positions (from the front end face) of the sections the modified rim is built
+    through: both end faces and the nominal section for a linear law, 9 levels for a crowned
+    one, the two end faces where the tooth is the same along the face."""
+    law = mod.law
+    if mod.axial == "none" or not any(law.end_values.values()):
+        return [0.0, face_width]
+    if law.shape == "crowned":
+        return [float(z) for z in np.linspace(0.0, face_width, 9)]
+    return [0.0, float(mod.nominal_z), face_width]
+
+
+def section_tooth_closed(profile, r_m: float) -> list[Piece]:
+    """One tooth of a (modified) section closed by its root circle arc (for the DXF)."""
+    tooth = section_tooth_pieces(profile, r_m)
+    r_root = math.hypot(*tooth[-1].prim.end)
+    base = Arc((0.0, 0.0), r_root, tooth[-1].prim.end, tooth[0].prim.start)
+    return tooth + [Piece(base, False)]
+
+
 def section_outline(profile, r_m: float, z1: int) -> list[Piece]:
     tooth = section_tooth_pieces(profile, r_m)
     pitch = 2 * math.pi / z1
@@ -92,5 +112,6 @@ def volume_integral(outline_area, zs: list, r_bore: float) -> float:
     return vol - math.pi * r_bore ** 2 * (zs[-1] - zs[0])
 
 
-__all__ = ["lofted_rim", "section_outline", "section_tooth_pieces", "tip_radius",
+__all__ = ["lofted_rim", "section_outline", "section_positions", "section_tooth_closed",
+           "section_tooth_pieces", "tip_radius",
            "root_radius", "volume_integral", "Line", "np"]

@@ -143,13 +143,7 @@ def _modified_rim(part, analysis, dims, mod, check: bool):
     from gearcad.solids import modified as MD
 
     d, b = analysis.design, dims.face_width
-    law = mod.law
-    if mod.axial == "none" or not any(law.end_values.values()):
-        zs = [0.0, b]
-    elif law.shape == "crowned":
-        zs = list(np.linspace(0.0, b, 9))
-    else:
-        zs = [0.0, mod.nominal_z, b]
+    zs = MD.section_positions(mod, b)
     profiles = [section_profile(d, mod, float(mod.zeta(z))) for z in zs]
     outlines = [MD.section_outline(p, d.r_m, d.z1) for p in profiles]
     part.outline_check = check_outline(outlines[0], "flexspline outline (tooth.*, "
