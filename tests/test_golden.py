@@ -251,6 +251,7 @@ def test_the_monte_carlo_table_reads_as_the_sensitivity_study_computes_it():
     from pathlib import Path
 
     import gearcad
+    from gearcad.checks.axial import nominal_section_engine
     from gearcad.checks.clearance import lobe_min_clearance
     from gearcad.engineering.sensitivity import sensitivity
 
@@ -260,8 +261,9 @@ def test_the_monte_carlo_table_reads_as_the_sensitivity_study_computes_it():
     def measure(nominal, a):
         plain = dataclasses.replace(a.design, parts={k: v for k, v in a.design.parts.items()
                                                      if k != "modification"})
+        eng = nominal_section_engine(a.design, a.profile, nominal.cs)
         return {"without": lobe_min_clearance(a.profile, nominal.cs, plain),
-                "with": lobe_min_clearance(a.profile, nominal.cs, a.design)}
+                "with": lobe_min_clearance(a.profile, nominal.cs, a.design, engine=eng)}
 
     s = sensitivity(ref, "exact", 401, monte_carlo=200, seed=1, measure=measure)
     rows = readme_rows("golden-mc")

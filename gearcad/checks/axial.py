@@ -76,6 +76,16 @@ def section_engine(design, cs, profile, factor: float) -> ModifiedEngine:
     return ModifiedEngine(profile, cs, make_kinematics(var, "exact"))
 
 
+def nominal_section_engine(design, profile, cs) -> ClearanceEngine:
+    """The engine of ``design``'s nominal section: its tooth as modified where the design
+    carries a modification (allowance and relief; the axial law is zero there), else
+    ``profile`` as it is."""
+    mod = modification_of(design) if "modification" in (design.parts or {}) else None
+    if mod is not None and mod.any:
+        return section_engine(design, cs, section_profile(design, mod, 0.0), 1.0)
+    return ClearanceEngine(profile, cs, make_kinematics(design, "exact"))
+
+
 def section_clearance(design, cs, profile, factor: float, angles: int = 181) -> dict:
     """Minimum clearance of one section over the sweep (mm) and where it is."""
     eng = section_engine(design, cs, profile, factor)
@@ -196,8 +206,8 @@ def modification_record(design, cs, mod: Modification, how: dict, table: list[di
     return rec
 
 
-__all__ = ["ModifiedEngine", "auto_law", "axial_table", "modification_record", "resolved",
-           "section_clearance", "section_engine"]
+__all__ = ["ModifiedEngine", "auto_law", "axial_table", "modification_record",
+           "nominal_section_engine", "resolved", "section_clearance", "section_engine"]
 
 
 _RESOLVED: dict = {}

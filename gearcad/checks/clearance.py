@@ -476,25 +476,16 @@ class Sweep:
         return np.minimum(self.right, self.left)
 
 
-def lobe_min_clearance(profile, cs, design, n: int = 361) -> float:
+def lobe_min_clearance(profile, cs, design, n: int = 361, engine=None) -> float:
     """Smallest signed clearance (mm) of an FS tooth ``profile`` of ``design`` against the CS
     flank ``cs`` over one lobe, both flanks, exact motion: every tooth passes through these
     positions, so this is the whole gear's (for example a toleranced FS against the nominal
-    CS). A design that carries a tooth modification is measured with its nominal section's
-    modified tooth (the backlash allowance and the tip relief of ``profile``'s tooth)."""
+    CS). ``engine``: the engine to sweep instead (a modified tooth's:
+    :func:`gearcad.checks.axial.nominal_section_engine`)."""
     from gearcad.core.kinematics import make_kinematics
 
-    kin = make_kinematics(design, "exact")
-    if "modification" in (design.parts or {}):
-        # the nominal section of a modified tooth (allowance and relief; no axial law there)
-        from gearcad.checks.axial import ModifiedEngine
-        from gearcad.core.modification import modification_of, section_profile
-
-        mod = modification_of(design)
-        engine = (ModifiedEngine(section_profile(design, mod, 0.0), cs, kin) if mod.any
-                  else ClearanceEngine(profile, cs, kin))
-    else:
-        engine = ClearanceEngine(profile, cs, kin)
+    if engine is None:
+        engine = ClearanceEngine(profile, cs, make_kinematics(design, "exact"))
     lo, hi = engine.kin.lobe
     right, left = engine.clearance(np.linspace(lo, hi, n, endpoint=False))
     return float(min(right.min(), left.min()))

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gearcad.checks.clearance import ClearanceEngine, sweep, tooth_period
-from gearcad.core.kinematics import make_kinematics
+from gearcad.checks.axial import nominal_section_engine
+from gearcad.checks.clearance import sweep, tooth_period
 
 
 @dataclass(frozen=True)
@@ -34,21 +34,8 @@ def gap_map(analysis, angles: int = 24, reach: float = 0.03) -> GapMap:
     """Gaps of all teeth at ``angles`` WG turns over one lobe period, both flanks (the
     nominal section's tooth as modified where the design carries a modification)."""
     d = analysis.design
-    mod = analysis.modification
-    if mod is None and "modification" in (d.parts or {}):
-        from gearcad.core.modification import modification_of
-
-        # the nominal section needs no axial law (it is zero there): allowance and relief
-        mod = modification_of(d)
-    if mod is not None and mod.any:
-        from gearcad.checks.axial import section_engine
-        from gearcad.core.modification import section_profile
-
-        # the nominal section's tooth as modified (the backlash allowance opens every gap)
-        engine = section_engine(d, analysis.cs, section_profile(
-            d, mod, float(mod.zeta(mod.nominal_z))), 1.0)
-    else:
-        engine = ClearanceEngine(analysis.profile, analysis.cs, make_kinematics(d, "exact"))
+    # the nominal section's tooth as modified (the backlash allowance opens every gap)
+    engine = nominal_section_engine(d, analysis.profile, analysis.cs)
     sw = sweep(engine, angles)
     teeth = sw.teeth
     # one tooth of each class that stands at the same place of the lobe pattern: the sweep

@@ -648,13 +648,10 @@ def prepare(design: Design, settings: CheckSettings, analysis=None,
         analysis = with_resolved_modification(analysis)
         mod = analysis.modification
     if mod is not None and mod.any:
-        from gearcad.checks.axial import section_engine
-        from gearcad.core.modification import section_profile
+        from gearcad.checks.axial import nominal_section_engine
 
         # the nominal section as modified (allowance and relief act there too)
-        engine = section_engine(design, analysis.cs,
-                                section_profile(design, mod, float(mod.zeta(mod.nominal_z))),
-                                1.0)
+        engine = nominal_section_engine(design, analysis.profile, analysis.cs)
     else:
         engine = ClearanceEngine(analysis.profile, analysis.cs, kin)
     ctx = CheckContext(design=design, analysis=analysis, settings=settings, engine=engine,
