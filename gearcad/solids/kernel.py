@@ -210,16 +210,34 @@ def cylinders(centers, radius: float, z0: float, height: float):
                     for c in centers)
 
 
-def cut(shape, tool):
-    op = BRepAlgoAPI_Cut(shape, tool)
+def cut(shape, tool, curved: bool = False):
+    """``shape`` less ``tool``; ``curved``: as in :func:`fuse_touching` (oriented bounding
+    boxes and the thread pool for a shape of many B-spline faces)."""
+    if not curved:
+        op = BRepAlgoAPI_Cut(shape, tool)
+    else:
+        from gearcad.solids.imports import pool_allowed
+
+        args, tools = TopTools_ListOfShape(), TopTools_ListOfShape()
+        args.Append(shape)
+        tools.Append(tool)
+        op = BRepAlgoAPI_Cut()
+        op.SetArguments(args)
+        op.SetTools(tools)
+        op.SetUseOBB(True)
+        op.SetRunParallel(pool_allowed())
+        op.Build()
     if not op.IsDone():
         raise BuildError("the boolean cut failed")
     return op.Shape()
 
 
-def fuse_touching(a, b):
+def fuse_touching(a, b, curved: bool = False):
     """Fuse two solids that only touch (a shared plane): the glue option skips the
-    face-face intersection of the toothed outline."""
+    face-face intersection of the toothed outline. ``curved``: ``a`` has many B-spline faces
+    that end on the shared plane (a lofted, modified rim): oriented bounding boxes and the
+    thread pool (where allowed) cut the interference search (4.8 s -> 2.8 s on the modified
+    reference; on planar extrusions both cost more than they save)."""
     args, tools = TopTools_ListOfShape(), TopTools_ListOfShape()
     args.Append(a)
     tools.Append(b)
@@ -228,7 +246,13 @@ def fuse_touching(a, b):
     op.SetTools(tools)
     from OCP.BOPAlgo import BOPAlgo_GlueEnum
     op.SetGlue(BOPAlgo_GlueEnum.BOPAlgo_GlueShift)
-    op.SetRunParallel(False)
+    if curved:
+        from gearcad.solids.imports import pool_allowed
+
+        op.SetUseOBB(True)
+        op.SetRunParallel(pool_allowed())
+    else:
+        op.SetRunParallel(False)
     op.Build()
     if not op.IsDone():
         raise BuildError("the boolean fuse failed")

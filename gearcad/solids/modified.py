@@ -99,7 +99,7 @@ def lofted_rim(outlines: list, zs: list, r_bore: float, K):
     h = zs[-1] - zs[0]
     bore = BRepPrimAPI_MakeCylinder(gp_Ax2(gp_Pnt(0, 0, zs[0] - 1.0), gp_Dir(0, 0, 1)), r_bore,
                                     h + 2.0).Shape()
-    return K.single_solid(K.cut(outer, bore), "flexspline rim")
+    return K.single_solid(K.cut(outer, bore, curved=True), "flexspline rim")
 
 
 def volume_integral(outline_area, zs: list, r_bore: float) -> float:

@@ -230,7 +230,10 @@ class Flexspline(BasePartObject):
                                     f.hub_thickness + 2.0)
                 body = K.single_solid(K.cut(body, tools), "flexspline body")
         with K.kernel_step("flexspline (rim + body fuse, flexspline.face_width)"):
-            solid = K.single_solid(K.fuse_touching(rim.wrapped, body), "flexspline")
+            solid = K.single_solid(K.fuse_touching(rim.wrapped, body,
+                                                   curved=getattr(rim, "modification", None)
+                                                   is not None),
+                                   "flexspline")
         self.volume_brep = K.check_valid(solid, "flexspline")
         self.rim = rim
         self.dims = f
