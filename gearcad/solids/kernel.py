@@ -210,42 +210,20 @@ def cylinders(centers, radius: float, z0: float, height: float):
                     for c in centers)
 
 
-def cut(shape, tool, curved: bool = False):
-    """``shape`` less ``tool``; ``curved``: as in :func:`fuse_touching` (oriented bounding
-    boxes and the thread pool for a shape of many B-spline faces)."""
-    if not curved:
-        op = BRepAlgoAPI_Cut(shape, tool)
-    else:
-        from gearcad.solids.imports import pool_allowed
-
-        args, tools = TopTools_ListOfShape(), TopTools_ListOfShape()
-        args.Append(shape)
-        tools.Append(tool)
-        op = BRepAlgoAPI_Cut()
-        op.SetArguments(args)
-        op.SetTools(tools)
-        op.SetUseOBB(True)
-        op.SetRunParallel(pool_allowed())
-        op.Build()
-    if not op.IsDone():
-        raise BuildError("the boolean cut failed")
-    return op.Shape()
-
-
-def fuse_touching(a, b, curved: bool = False):
-    """Fuse two solids that only touch (a shared plane): the glue option skips the
-    face-face intersection of the toothed outline. ``curved``: ``a`` has many B-spline faces
-    that end on the shared plane (a lofted, modified rim): oriented bounding boxes and the
-    thread pool (where allowed) cut the interference search (4.8 s -> 2.8 s on the modified
-    reference; on planar extrusions both cost more than they save)."""
+def _boolean(op, a, b, curved: bool, glue: bool, what: str):
+    """Run the boolean ``op`` (a BRepAlgoAPI operation) of ``a`` with the tool ``b``.
+    ``glue``: the two only touch on a shared plane. ``curved``: ``a`` has many B-spline faces
+    (a lofted, modified rim): oriented bounding boxes and the thread pool (where allowed) cut
+    the interference search (the modified reference's fuse 4.8 s -> 2.8 s); on planar
+    extrusions both cost more than they save, and the pool stays off there."""
     args, tools = TopTools_ListOfShape(), TopTools_ListOfShape()
     args.Append(a)
     tools.Append(b)
-    op = BRepAlgoAPI_Fuse()
     op.SetArguments(args)
     op.SetTools(tools)
-    from OCP.BOPAlgo import BOPAlgo_GlueEnum
-    op.SetGlue(BOPAlgo_GlueEnum.BOPAlgo_GlueShift)
+    if glue:
+        from OCP.BOPAlgo import BOPAlgo_GlueEnum
+        op.SetGlue(BOPAlgo_GlueEnum.BOPAlgo_GlueShift)
     if curved:
         from gearcad.solids.imports import pool_allowed
 
@@ -255,8 +233,24 @@ def fuse_touching(a, b, curved: bool = False):
         op.SetRunParallel(False)
     op.Build()
     if not op.IsDone():
-        raise BuildError("the boolean fuse failed")
+        raise BuildError(f"the boolean {what} failed")
     return op.Shape()
+
+
+def cut(shape, tool, curved: bool = False):
+    """``shape`` less ``tool`` (``curved``: see :func:`_boolean`)."""
+    if not curved:
+        op = BRepAlgoAPI_Cut(shape, tool)
+        if not op.IsDone():
+            raise BuildError("the boolean cut failed")
+        return op.Shape()
+    return _boolean(BRepAlgoAPI_Cut(), shape, tool, True, False, "cut")
+
+
+def fuse_touching(a, b, curved: bool = False):
+    """Fuse two solids that only touch (a shared plane): the glue option skips the
+    face-face intersection of the toothed outline (``curved``: see :func:`_boolean`)."""
+    return _boolean(BRepAlgoAPI_Fuse(), a, b, curved, True, "fuse")
 
 
 def single_solid(shape, what: str):
