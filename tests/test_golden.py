@@ -251,8 +251,7 @@ def test_the_monte_carlo_table_reads_as_the_sensitivity_study_computes_it():
     from pathlib import Path
 
     import gearcad
-    from gearcad.checks.axial import nominal_section_engine
-    from gearcad.checks.clearance import lobe_min_clearance
+    from gearcad.checks.axial import nominal_min_clearance
     from gearcad.engineering.sensitivity import sensitivity
 
     ref = gearcad.load_design(Path(__file__).resolve().parents[1] / "templates"
@@ -261,9 +260,8 @@ def test_the_monte_carlo_table_reads_as_the_sensitivity_study_computes_it():
     def measure(nominal, a):
         plain = dataclasses.replace(a.design, parts={k: v for k, v in a.design.parts.items()
                                                      if k != "modification"})
-        eng = nominal_section_engine(a.design, a.profile, nominal.cs)
-        return {"without": lobe_min_clearance(a.profile, nominal.cs, plain),
-                "with": lobe_min_clearance(a.profile, nominal.cs, a.design, engine=eng)}
+        return {"without": nominal_min_clearance(plain, a.profile, nominal.cs),
+                "with": nominal_min_clearance(a.design, a.profile, nominal.cs)}
 
     s = sensitivity(ref, "exact", 401, monte_carlo=200, seed=1, measure=measure)
     rows = readme_rows("golden-mc")

@@ -86,6 +86,14 @@ def nominal_section_engine(design, profile, cs) -> ClearanceEngine:
     return ClearanceEngine(profile, cs, make_kinematics(design, "exact"))
 
 
+def nominal_min_clearance(design, profile, cs, n: int = 361) -> float:
+    """:func:`gearcad.checks.clearance.lobe_min_clearance` of ``design``'s nominal section
+    (:func:`nominal_section_engine`: the modified tooth where the design carries one)."""
+    from gearcad.checks.clearance import engine_lobe_min_clearance
+
+    return engine_lobe_min_clearance(nominal_section_engine(design, profile, cs), n)
+
+
 def section_clearance(design, cs, profile, factor: float, angles: int = 181) -> dict:
     """Minimum clearance of one section over the sweep (mm) and where it is."""
     eng = section_engine(design, cs, profile, factor)
@@ -207,7 +215,8 @@ def modification_record(design, cs, mod: Modification, how: dict, table: list[di
 
 
 __all__ = ["ModifiedEngine", "auto_law", "axial_table", "modification_record",
-           "nominal_section_engine", "resolved", "section_clearance", "section_engine"]
+           "nominal_min_clearance", "nominal_section_engine", "resolved", "section_clearance",
+           "section_engine"]
 
 
 _RESOLVED: dict = {}

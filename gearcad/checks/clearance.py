@@ -476,16 +476,19 @@ class Sweep:
         return np.minimum(self.right, self.left)
 
 
-def lobe_min_clearance(profile, cs, design, n: int = 361, engine=None) -> float:
+def lobe_min_clearance(profile, cs, design, n: int = 361) -> float:
     """Smallest signed clearance (mm) of an FS tooth ``profile`` of ``design`` against the CS
     flank ``cs`` over one lobe, both flanks, exact motion: every tooth passes through these
     positions, so this is the whole gear's (for example a toleranced FS against the nominal
-    CS). ``engine``: the engine to sweep instead (a modified tooth's:
-    :func:`gearcad.checks.axial.nominal_section_engine`)."""
+    CS). A modified tooth: :func:`gearcad.checks.axial.nominal_min_clearance`."""
     from gearcad.core.kinematics import make_kinematics
 
-    if engine is None:
-        engine = ClearanceEngine(profile, cs, make_kinematics(design, "exact"))
+    return engine_lobe_min_clearance(ClearanceEngine(profile, cs, make_kinematics(design,
+                                                                                "exact")), n)
+
+
+def engine_lobe_min_clearance(engine: "ClearanceEngine", n: int = 361) -> float:
+    """:func:`lobe_min_clearance` of the tooth an engine holds."""
     lo, hi = engine.kin.lobe
     right, left = engine.clearance(np.linspace(lo, hi, n, endpoint=False))
     return float(min(right.min(), left.min()))

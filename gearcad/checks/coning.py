@@ -45,13 +45,13 @@ def coning_check(design, profile, cs, factors, angles: int = 181,
     ``nominal``: ``(engine, sweep)`` of the nominal ``w0`` at the same ``angles`` (the main
     check's), which a section of factor 1 uses instead of computing the same sweep again.
     ``engines``: one engine per section (a modified tooth per section,
-    :func:`gearcad.checks.axial.section_engine`) instead of ``profile`` at each ``w0``."""
+    :func:`gearcad.checks.axial.section_engine`) instead of ``profile`` at each ``w0``; None
+    for a section whose tooth is the nominal engine's."""
     out = []
     for i, (name, f) in enumerate(zip(SECTIONS, factors)):
         var = replace(design, w0=design.w0 * f)
         if nominal is not None and f == 1.0 and nominal[1].theta.size == angles and \
-                (engines is None or engines[i] is None or engines[i].profile is
-                 nominal[0].profile):
+                (engines is None or engines[i] is None):
             eng, sw = nominal
         else:
             eng = (engines[i] if engines is not None and engines[i] is not None

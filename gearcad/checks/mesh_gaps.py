@@ -16,18 +16,37 @@ from dataclasses import dataclass
 import numpy as np
 
 from gearcad.checks.axial import nominal_section_engine
-from gearcad.checks.clearance import sweep, tooth_period
+from gearcad.checks.clearance import Sweep, sweep, tooth_period
 
 
 @dataclass(frozen=True)
 class GapMap:
-    theta: np.ndarray            # WG turns relative to the CS, rad (angles,)
-    teeth: np.ndarray            # tooth indices (teeth,)
-    phi: np.ndarray              # undeformed positions reduced to the lobe (teeth, angles)
-    clearance_right: np.ndarray  # normal clearance, mm (teeth, angles)
-    clearance_left: np.ndarray
-    gap_right: np.ndarray        # circumferential gap at r_p1, mm; inf: out of reach
+    """The unloaded sweep (its clearances, mm) and the circumferential gap of every flank at
+    ``r_p1`` (mm; inf: out of reach), (teeth, angles) each."""
+
+    sweep: Sweep
+    gap_right: np.ndarray
     gap_left: np.ndarray
+
+    @property
+    def theta(self) -> np.ndarray:        # WG turns relative to the CS, rad
+        return self.sweep.theta
+
+    @property
+    def teeth(self) -> np.ndarray:
+        return self.sweep.teeth
+
+    @property
+    def phi(self) -> np.ndarray:          # undeformed positions reduced to the lobe
+        return self.sweep.phi
+
+    @property
+    def clearance_right(self) -> np.ndarray:
+        return self.sweep.right
+
+    @property
+    def clearance_left(self) -> np.ndarray:
+        return self.sweep.left
 
 
 def gap_map(analysis, angles: int = 24, reach: float = 0.03) -> GapMap:
@@ -50,8 +69,7 @@ def gap_map(analysis, angles: int = 24, reach: float = 0.03) -> GapMap:
         g_r[near] = np.where(np.isfinite(b["backlash_right"]), b["backlash_right"], np.inf)
         g_l[near] = np.where(np.isfinite(b["backlash_left"]), b["backlash_left"], np.inf)
     inv = inv.ravel()
-    return GapMap(theta=sw.theta, teeth=teeth, phi=sw.phi, clearance_right=sw.right,
-                  clearance_left=sw.left, gap_right=g_r[inv], gap_left=g_l[inv])
+    return GapMap(sweep=sw, gap_right=g_r[inv], gap_left=g_l[inv])
 
 
 def loaded_behaviour(analysis, torques=None, speeds=None, angles: int | None = None):

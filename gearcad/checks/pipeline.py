@@ -71,6 +71,7 @@ class SweepResult:
     sweep: object                 # gearcad.checks.clearance.Sweep
     tolerance: float              # allowed penetration, mm (negative: clearance demanded)
     tolerance_text: str           # the tolerance in words: its value and where it comes from
+    tolerance_why: str            # the rule that gave it (report.json's "why")
     worst_index: tuple[int, int]
     worst_flank: str
     in_contact: np.ndarray        # teeth in contact per WG angle
@@ -88,27 +89,28 @@ class BacklashResult:
 # stages
 
 
-def penetration_tolerance(analysis, allowed: float | None = None) -> tuple[float, str]:
-    """The penetration the verdict allows, mm, and the same in words for the verdict sentence.
-    ``allowed`` (mm, from ``[check] allowed_penetration``) where the designer set one; else the
-    largest distance of the exact conjugate points from the CS flank as built (the fitted
-    arcs and the bridge: a CS built so may cut into the swept tooth that far) plus
-    :data:`RESOLUTION`."""
+def penetration_tolerance(analysis, allowed: float | None = None) -> tuple[float, str, bool]:
+    """The penetration the verdict allows, mm, the same in words for the verdict sentence,
+    and whether it is the default rule's. ``allowed`` (mm, from ``[check]
+    allowed_penetration``) where the designer set one; else the largest distance of the exact
+    conjugate points from the CS flank as built (the fitted arcs and the bridge: a CS built so
+    may cut into the swept tooth that far) plus :data:`RESOLUTION`."""
     if allowed is not None:
         um = allowed * 1e3
         if allowed < 0:
             return allowed, (f"the clearance of {-um:g} um demanded ([check] "
-                             f"allowed_penetration = {um:g} um)")
-        return allowed, f"the tolerance {um:g} um set by [check] allowed_penetration = {um:g} um"
+                             f"allowed_penetration = {um:g} um)"), False
+        return (allowed, f"the tolerance {um:g} um set by [check] allowed_penetration = "
+                         f"{um:g} um", False)
     tol = analysis.flank_deviation + RESOLUTION
     if analysis.design.parts.get("circular_spline", {}).get("exact_spline"):
         # the 2D engine sweeps the fitted arcs; the tolerance stays theirs, so that its
         # sections and the mesh check of the spline flank are judged alike
         return tol, (f"the tolerance {tol * 1e3:.3f} um (the fitted CS arcs the 2D engine "
                      f"sweeps, from the exact conjugate; the CS is built with spline flanks "
-                     f"{analysis.cs.spline_deviation * 1e3:.4f} um from it)")
+                     f"{analysis.cs.spline_deviation * 1e3:.4f} um from it)"), False
     return tol, (f"the tolerance {tol * 1e3:.3f} um (the CS flank as built, from the exact "
-                 f"conjugate)")
+                 f"conjugate)"), True
 
 
 def where_text(design, tooth: int, theta: float, phi: float, flank: str) -> str:
@@ -124,13 +126,14 @@ def stage_sweep(ctx: CheckContext) -> SweepResult:
     ctx.say(f"  check: 2D sweep, {d.z1} teeth x {s.angles} WG angles x 2 flanks ...")
     sw = sweep(ctx.engine, s.angles)
     both = sw.both
-    tol_pen, tol_text = penetration_tolerance(ctx.analysis, s.allowed_penetration)
+    tol_pen, tol_text, by_rule = penetration_tolerance(ctx.analysis, s.allowed_penetration)
     k = np.unravel_index(int(np.argmin(both)), both.shape)
     max_pen = float(max(0.0, -both.min()))
     verdict = MESHES if -float(both.min()) <= tol_pen else INTERFERES
     ctx.say(f"  check: min clearance {both.min() * 1e3:.4f} um, max penetration "
             f"{max_pen * 1e3:.4f} um (tolerance {tol_pen * 1e3:.4f} um): {verdict}")
     return SweepResult(sweep=sw, tolerance=tol_pen, tolerance_text=tol_text,
+                       tolerance_why=TOLERANCE_RULE.split(";")[0] if by_rule else tol_text,
                        worst_index=(int(k[0]), int(k[1])),
                        worst_flank="right" if sw.right[k] <= sw.left[k] else "left",
                        in_contact=(both <= s.contact_tol).sum(axis=0),
@@ -174,10 +177,12 @@ def stage_coning(ctx: CheckContext) -> list:
         from gearcad.checks.axial import section_engine
         from gearcad.core.modification import section_profile
 
-        # each section's own modified tooth (front, middle and rear end of the face width)
+        # each end section's own modified tooth; the middle one is the nominal engine's
+        # (ctx.engine, its sweep already made)
         b = mod.face_width
         engines = [section_engine(ctx.design, ctx.analysis.cs,
                                   section_profile(ctx.design, mod, float(mod.zeta(z))), f)
+                   if z != mod.nominal_z or f != 1.0 else None
                    for z, f in zip((0.0, mod.nominal_z, b), factors)]
     return coning_check(ctx.design, ctx.analysis.profile, ctx.analysis.cs, factors, s.angles,
                         s.backlash_teeth, nominal=(ctx.engine, main.sweep) if main else None,
@@ -408,10 +413,7 @@ def summary_section(ctx: CheckContext) -> dict:
         "min_clearance": c_min, "max_penetration": pen,
         "design_min_clearance": float(both.min()),
         "penetration_tolerance": r.tolerance,
-        "penetration_tolerance_why": (
-            r.tolerance_text if ctx.settings.allowed_penetration is not None
-            or ctx.design.parts.get("circular_spline", {}).get("exact_spline")
-            else TOLERANCE_RULE.split(";")[0]),
+        "penetration_tolerance_why": r.tolerance_why,
         "worst": {**w, "section": section, "source": worst_row["source"]},
         "design_worst": nominal,
         "interfering_pairs": int((sw.right < 0).sum() + (sw.left < 0).sum()),

@@ -27,14 +27,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args) -> int:
     design = load_design(args.template)
-    from gearcad.checks.axial import nominal_section_engine
-    from gearcad.checks.clearance import lobe_min_clearance
+    from gearcad.checks.axial import nominal_min_clearance
 
     def min_clearance(nominal, a):   # the toleranced FS against the nominal CS
         # (a modified design: its nominal section's modified tooth)
-        eng = nominal_section_engine(a.design, a.profile, nominal.cs)
-        return {"min_clearance": lobe_min_clearance(a.profile, nominal.cs, a.design,
-                                                    engine=eng)}
+        return {"min_clearance": nominal_min_clearance(a.design, a.profile, nominal.cs)}
 
     s = sensitivity(design, args.principle, args.samples, monte_carlo=args.monte_carlo,
                     seed=args.seed, progress=lambda m: print(m, flush=True),

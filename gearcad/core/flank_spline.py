@@ -2,15 +2,15 @@
 
 A spline that *interpolates* every conjugate point carries one knot per point: hundreds of
 poles per flank, a STEP file of many megabytes and a tessellation with thousands of nodes per
-edge. The conjugate flank is smooth, so a least-squares B-spline with a few uniform spans
-follows it to a few nanometres. :func:`fit_flank_spline` doubles the number of spans until the
-largest distance of the exact points from the curve is within the aim, with both end points
-held exactly (the root-circle point of the concave arc, and the exact tip point on the tip
-circle). The same curve, poles and knots, becomes the solid's edge
-(:mod:`gearcad.solids.kernel`), so the deviation measured here is the deviation of the part.
-
-Between the root circle and the first contact point the flank continues as the fitted concave
-arc (no FS point reaches there); the fit samples that arc over that stretch.
+edge. The conjugate flank is smooth between a few known places, so a least-squares B-spline
+with a few spans follows it to about a nanometre. :func:`fit_flank_spline` starts with one span
+per piece between the breakpoints (a C1 knot where the contact passes from one FS segment to
+the next, a corner where it passes to another conjugate branch at an angle) and splits the
+worst span until the exact points lie within the aim. Beyond the first and the last contact
+point the flank continues along their osculating circle onto the root and the tip circle, where
+the end poles are held (no FS point reaches there). The same curve, poles and knots, becomes
+the solid's edge (:mod:`gearcad.solids.kernel`), so the deviation measured here is the part's.
+docs/theory.md, "The exact-spline flank", has the reasons.
 """
 
 from __future__ import annotations
@@ -77,21 +77,6 @@ class FlankSpline:
         k = np.asarray(self.knots)
         return FlankSpline(tuple(float(x) for x in (1.0 - k[::-1])),
                            tuple(reversed(self.poles)), self.degree)
-
-    def points(self, chord_tol: float = 1e-4, min_points: int = 2) -> np.ndarray:
-        """Points along the curve, closer than ``chord_tol`` to it (sampled at the knot-span
-        scale and refined by the curvature bound of the samples)."""
-        spans = max(1, len(set(self.knots)) - 1)
-        n = max(min_points, 32 * spans)
-        while True:
-            u = np.linspace(0.0, 1.0, n)
-            p = self.point(u)
-            seg = np.hypot(*np.diff(p, axis=0).T)
-            d2 = np.hypot(*self.point(u, 2).T) / np.maximum(
-                np.hypot(*self.point(u, 1).T), 1e-300) ** 2     # curvature bound
-            if np.max(seg) ** 2 * np.max(d2) / 8 <= chord_tol or n > 1 << 20:
-                return p
-            n *= 2
 
     def length(self) -> float:
         u, w = _gauss(self.knots)
