@@ -282,7 +282,7 @@ STEPS = ("analyze", "build", "check")
 def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
         formats=("step", "stl", "dxf"), angles: int | None = None, run_3d: bool = True,
         steps=STEPS, progress: Progress = print, parallel: bool = True,
-        loaded: bool = True) -> dict:
+        loaded: bool = True, fs_step=None, cs_step=None) -> dict:
     """The main job: analysis, solids and checks of one design into ``out_dir``
     (``analysis.json``, ``conjugate.png``, the solids, ``check/``); returns what it wrote:
     ``warnings`` (every warning of the design: the analysis and the contact quantities, the
@@ -300,7 +300,12 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
     built parts runs in a forked process of its own, started with the solids worker: it loads
     the CAD kernel while this process analyses, then builds the flexspline and the circular
     spline (the same construction as the solids written to STEP) and checks them while this
-    process runs the 2D stages and the worker exports."""
+    process runs the 2D stages and the worker exports. The parts are built once: the solids
+    worker hands the flexspline and the circular spline it exports over to the mesh check as
+    B-rep files in a temporary folder beside ``out_dir`` (removed at the end). ``fs_step``,
+    ``cs_step``: STEP files the mesh check judges instead of the built parts (as in
+    :func:`check`: checked first for being this design's parts, a one-line DesignError or
+    BuildError otherwise); the solids are still built and exported from the design."""
     from gearcad.checks.pipeline import contact_section, design_warnings, start_parts_job
     from gearcad.checks.settings import resolve_settings
     from gearcad.files import outputs
@@ -312,18 +317,35 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
     out_dir = Path(out_dir)
     result: dict = {"name": design.name, "out": str(out_dir), "warnings": []}
     n = len(steps)
-    worker = parts_job = settings = None
+    worker = parts_job = settings = hand = None
+    given = fs_step is not None or cs_step is not None
     if "check" in steps:
         # resolved before any work, so that a bad [check] key fails at once
         settings = resolve_settings(design, principle, run_3d, samples, None, angles=angles)
         settings = replace(settings, loaded=loaded)
-        parts_job = start_parts_job(settings, parallel=parallel)
-    if "build" in steps and "check" in steps and parallel:
-        from gearcad.solids.worker import start_build
+    if given and (settings is None or not settings.run_3d):
+        from gearcad.core.errors import DesignError
 
-        # started now, it loads the CAD kernel while this process analyses
-        worker = start_build(design, None, out_dir, tuple(formats), progress)
+        raise DesignError("fs_step/cs_step: the given parts are checked by the mesh check, "
+                          "which run_3d=False, [check] parts_check = false or no check step "
+                          "turns off")
+    if settings is not None and settings.run_3d and "build" in steps \
+            and (fs_step is None or cs_step is None):
+        # the solids built for the export are the ones the mesh check takes
+        out_dir.parent.mkdir(parents=True, exist_ok=True)
+        hand = outputs.temp_dir(out_dir, "parts")
     try:
+        if settings is not None:
+            parts_job = start_parts_job(settings, fs_step=fs_step, cs_step=cs_step,
+                                        parallel=parallel, handover=hand)
+        if "build" in steps and "check" in steps and parallel:
+            from gearcad.solids.worker import start_build
+
+            # started now, it loads the CAD kernel while this process analyses
+            worker = start_build(design, None, out_dir, tuple(formats), progress,
+                                 handover=hand)
+            if parts_job is not None:
+                parts_job.watch(worker)
         say(f"[1/{n}] conjugate analysis ({principle}) ...")
         a = analyze(design, principle, "envelope", samples)
         if worker is not None:
@@ -351,7 +373,7 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
                 from gearcad.solids.build import build_all
 
                 result["build"] = build_all(design, a, out_dir, formats=tuple(formats),
-                                            progress=progress)
+                                            progress=progress, handover=hand)
         if "check" in steps:
             k += 1
             say(f"[{k}/{n}] meshing checks ...")
@@ -367,6 +389,10 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
             worker.close()
         if parts_job is not None:
             parts_job.close()
+        if hand is not None:
+            import shutil
+
+            shutil.rmtree(hand, ignore_errors=True)
     return result
 
 

@@ -59,6 +59,12 @@ def test_report_shows_the_sections_and_the_animation(reference_report):
     assert ("<figure id='animation'><img alt='mesh_animation.gif' "
             "src='data:image/gif;base64,") in html
     assert "The face width: smallest clearance per section" in html
+    # the assembly as it runs, beside the page and linked from it
+    glb = d / "assembly.glb"
+    assert glb.is_file() and glb.read_bytes()[:4] == b"glTF"
+    assert "<a href='assembly.glb'>assembly.glb</a>" in html
+    assert reference_report["assembly"]["keyframes"] == 163
+    assert reference_report["paths"]["assembly"] == str(glb)
 
 
 def _nominal_template(reference_path, tmp: Path) -> Path:

@@ -1,11 +1,13 @@
 """The mesh check of the built parts (:func:`gearcad.checks.parts_check.check_parts`) as a job
 that runs beside the 2D stages of the check.
 
-The job takes the flexspline and the circular spline from one of three places, per part: a
+The job takes the flexspline and the circular spline from one of four places, per part: a
 STEP file given by the designer (read and checked by :mod:`gearcad.checks.parts_input`), a
-solid the caller already built (``built``: the API's :class:`gearcad.api.Parts`), or a fresh
-build by the solids layer (:func:`gearcad.solids.parts.build_parts`: the same construction, from
-the same analysis, as the B-rep written to ``flexspline.step`` and ``circular_spline.step``).
+solid the caller already built (``built``: the API's :class:`gearcad.api.Parts`), the solids
+the main job exports, handed over by its solids worker as B-rep files in a folder
+(``handover``: :func:`gearcad.solids.build.hand_over`, waited for), or a fresh build by the
+solids layer (:func:`gearcad.solids.parts.build_parts`: the same construction, from the same
+analysis, as the B-rep written to ``flexspline.step`` and ``circular_spline.step``).
 
 Where the platform forks, the job runs in a forked process: started before the analysis, it
 loads the CAD kernel while the caller analyses, then builds (or reads) the two parts, runs the
@@ -39,12 +41,47 @@ def check_kwargs(settings) -> dict:
                 deflection=settings.tessellation)
 
 
-def _solids(analysis, built, fs_step, cs_step, say):
+#: seconds between looks for the handed-over parts
+POLL = 0.02
+
+
+def _handed_over(folder, need, say) -> dict:
+    """The parts ``need`` read from the B-rep files the solids worker writes into ``folder``
+    (:func:`gearcad.solids.build.hand_over`), waiting for them; a BuildError where the worker
+    says they will not come."""
+    from pathlib import Path
+
+    from OCP.BinTools import BinTools
+    from OCP.TopoDS import TopoDS_Shape
+
+    from gearcad.core.errors import BuildError
+
+    folder = Path(folder)
+    t = time.perf_counter()
+    out = {}
+    for role in need:
+        path = folder / f"{role}.brep"
+        while not path.is_file():
+            if (folder / "failed").is_file() or not folder.is_dir():
+                raise BuildError("the mesh check of the built parts: the solids were not built")
+            time.sleep(POLL)
+        shape = TopoDS_Shape()
+        BinTools.Read_s(shape, str(path))
+        out[role] = shape
+    say(f"  check: took the {' and '.join(n.replace('_', ' ') for n in need)} as exported, "
+        f"{time.perf_counter() - t:.2f} s")
+    return out
+
+
+def _solids(analysis, built, fs_step, cs_step, say, handover=None):
     from gearcad.checks.parts_input import parts_for_check
 
     built = dict(built or {})
     need = tuple(role for role, path in (("flexspline", fs_step), ("circular_spline", cs_step))
                  if path is None and role not in built)
+    if need and handover is not None:
+        built.update(_handed_over(handover, need, say))
+        need = ()
     if need:
         from gearcad.solids.dims import part_dims
         from gearcad.solids.parts import build_parts
@@ -56,22 +93,32 @@ def _solids(analysis, built, fs_step, cs_step, say):
     return parts_for_check(analysis, built, fs_step, cs_step)
 
 
-def animation_frames(analysis, fs, cs, pc, frames: int = FRAMES) -> dict:
+def check_sections(analysis, fs, cs, pc):
+    """The section polylines of the two parts at the sections of the check ``pc``
+    (:func:`gearcad.checks.parts_check.part_sections`, the check's deflection)."""
+    from gearcad.checks import part_sections as PS
+    from gearcad.checks.parts_check import part_sections
+    from gearcad.solids.dims import part_dims
+
+    d = analysis.design
+    dims = part_dims(d, analysis)
+    return part_sections(d, getattr(fs, "wrapped", fs), getattr(cs, "wrapped", cs),
+                         (dims.flexspline.r_root, dims.flexspline.r_tip),
+                         (analysis.cs.tip_radius, analysis.cs.root_radius), len(pc.z),
+                         max(pc.deflection.values()) if pc.deflection else PS.DEFLECTION)
+
+
+def animation_frames(analysis, fs, cs, pc, frames: int = FRAMES, sec=None) -> dict:
     """The deformed section polylines of the teeth in mesh over one lobe period, per section
     of the check ``pc``: the CS window (spaces -1 .. 1, in the frame of space 0) and FS teeth
     :data:`ANIMATED_TEETH` placed by the section's deformation field (coning included), at
-    ``frames`` positions of tooth 0 from -half a lobe period to +half a lobe period."""
-    from gearcad.checks import part_sections as PS
-    from gearcad.checks.parts_check import FSField, part_sections
+    ``frames`` positions of tooth 0 from -half a lobe period to +half a lobe period.
+    ``sec``: the parts' sections (:func:`check_sections`) where already had."""
+    from gearcad.checks.parts_check import FSField
     from gearcad.core.geometry2d import rotate
-    from gearcad.solids.dims import part_dims
 
     d, prof = analysis.design, analysis.profile
-    dims = part_dims(d, analysis)
-    sec = part_sections(d, getattr(fs, "wrapped", fs), getattr(cs, "wrapped", cs),
-                        (dims.flexspline.r_root, dims.flexspline.r_tip),
-                        (analysis.cs.tip_radius, analysis.cs.root_radius), len(pc.z),
-                        max(pc.deflection.values()) if pc.deflection else PS.DEFLECTION)
+    sec = sec if sec is not None else check_sections(analysis, fs, cs, pc)
     period = 2 * math.pi / d.lobes
     phi = np.linspace(-period / 2, period / 2, frames)
     out = {"phi": phi, "sections": list(pc.sections), "z": list(pc.z),
@@ -90,19 +137,27 @@ def animation_frames(analysis, fs, cs, pc, frames: int = FRAMES) -> dict:
 
 
 def run_job(analysis, settings, built=None, fs_step=None, cs_step=None, say=None,
-            animate: bool = True) -> dict:
-    """The job itself: ``{"check": PartsCheck, "frames": dict or None, "seconds": s}``."""
+            animate: bool = True, handover=None) -> dict:
+    """The job itself: ``{"check": PartsCheck, "frames": dict or None, "assembly": dict or
+    None, "seconds": s}`` (``frames``: :func:`animation_frames`; ``assembly``: the assembly
+    as it runs, :func:`gearcad.checks.assembly_motion.motion`; both with ``animate``)."""
     from gearcad.checks.parts_check import check_parts
 
     say = say or (lambda *_: None)
     t0 = time.perf_counter()
-    fs, cs, sources = _solids(analysis, built, fs_step, cs_step, say)
+    fs, cs, sources = _solids(analysis, built, fs_step, cs_step, say, handover)
     t1 = time.perf_counter()
     pc = check_parts(analysis, fs, cs, sources=sources, **check_kwargs(settings))
     t2 = time.perf_counter()
-    frames = animation_frames(analysis, fs, cs, pc) if animate else None
+    frames = assembly = None
+    if animate:
+        from gearcad.checks import assembly_motion
+
+        sec = check_sections(analysis, fs, cs, pc)
+        frames = animation_frames(analysis, fs, cs, pc, sec=sec)
+        assembly = assembly_motion.motion(analysis, sec, pc)
     t3 = time.perf_counter()
-    return {"check": pc, "frames": frames,
+    return {"check": pc, "frames": frames, "assembly": assembly,
             "seconds": {"parts": t1 - t0, "mesh_check": t2 - t1, "frames": t3 - t2,
                         "total": t3 - t0}}
 
@@ -110,16 +165,21 @@ def run_job(analysis, settings, built=None, fs_step=None, cs_step=None, say=None
 class _InCaller:
     """No fork: the job runs in the caller when its result is asked for."""
 
-    def __init__(self, settings, built, fs_step, cs_step, animate):
+    def __init__(self, settings, built, fs_step, cs_step, animate, handover=None):
         self._args = (settings, built, fs_step, cs_step, animate)
+        self._handover = handover
         self._analysis = None
 
     def send_analysis(self, analysis):
         self._analysis = analysis
 
+    def watch(self, peer) -> None:
+        pass                                       # the parts are there when it is asked
+
     def result(self, say=None) -> dict:
         settings, built, fs_step, cs_step, animate = self._args
-        return run_job(self._analysis, settings, built, fs_step, cs_step, say, animate)
+        return run_job(self._analysis, settings, built, fs_step, cs_step, say, animate,
+                       self._handover)
 
     def close(self):
         pass
@@ -131,13 +191,25 @@ class PartsJob:
     def __init__(self, process, conn):
         self._process = process
         self._conn = conn
+        self._peer = None
 
     def send_analysis(self, analysis) -> None:
         self._conn.send(analysis)
 
+    def watch(self, peer) -> None:
+        """The solids worker that hands the parts over (``peer.failed()``,
+        ``peer.result()``): should it end without them, :meth:`result` stops the job and
+        raises the worker's error instead of waiting."""
+        self._peer = peer
+
     def result(self, say=None) -> dict:
         from gearcad.core.errors import BuildError
 
+        while self._peer is not None and not self._conn.poll(0.1):
+            if self._peer.failed():
+                self.close()
+                self._peer.result()                    # raises the worker's error
+                raise BuildError("the solids worker ended without the parts")
         try:
             kind, lines, payload = self._conn.recv()
         except (EOFError, OSError):
@@ -148,6 +220,13 @@ class PartsJob:
         for line in lines:
             (say or (lambda *_: None))(line)
         if kind == "error":
+            if self._peer is not None:
+                # the parts did not come: the worker's own error says why
+                end = time.monotonic() + 5.0
+                while time.monotonic() < end and not self._peer.failed():
+                    time.sleep(POLL)
+                if self._peer.failed():
+                    self._peer.result()
             raise payload
         return payload
 
@@ -158,7 +237,7 @@ class PartsJob:
         self._conn.close()
 
 
-def _child(conn, settings, built, fs_step, cs_step, animate):
+def _child(conn, settings, built, fs_step, cs_step, animate, handover=None):
     import signal
 
     from gearcad.core.errors import BuildError, DesignError, one_line
@@ -171,7 +250,8 @@ def _child(conn, settings, built, fs_step, cs_step, animate):
 
             load_kernel()                          # while the caller analyses
         analysis = conn.recv()
-        out = run_job(analysis, settings, built, fs_step, cs_step, lines.append, animate)
+        out = run_job(analysis, settings, built, fs_step, cs_step, lines.append, animate,
+                      handover)
         conn.send(("ok", lines, out))
     except EOFError:
         pass                                       # the caller ended before the analysis
@@ -185,20 +265,22 @@ def _child(conn, settings, built, fs_step, cs_step, animate):
 
 
 def start(settings, built=None, fs_step=None, cs_step=None, animate: bool = True,
-          parallel: bool = True):
+          parallel: bool = True, handover=None):
     """Start the job; returns an object with ``send_analysis(a)`` (to be called once),
-    ``result(say)`` (waits; raises the job's one-line DesignError or BuildError) and
+    ``result(say)`` (waits; raises the job's one-line DesignError or BuildError),
+    ``watch(worker)`` (the solids worker that hands the parts over into ``handover``) and
     ``close()``."""
     from gearcad.solids.build import can_fork
 
     if not parallel or not can_fork():
-        return _InCaller(settings, built, fs_step, cs_step, animate)
+        return _InCaller(settings, built, fs_step, cs_step, animate, handover)
     ctx = multiprocessing.get_context("fork")
     parent, child = ctx.Pipe(duplex=True)
     for stream in (sys.stdout, sys.stderr):
         stream.flush()
     # not a daemon, so that a daemon caller's own children may start it too; close() stops it
-    proc = ctx.Process(target=_child, args=(child, settings, built, fs_step, cs_step, animate))
+    proc = ctx.Process(target=_child, args=(child, settings, built, fs_step, cs_step, animate,
+                                            handover))
     proc.start()
     child.close()
     return PartsJob(proc, parent)

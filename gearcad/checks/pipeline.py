@@ -554,6 +554,21 @@ def plot_sections(rows: list[dict], tolerance: float, band, path, title: str):
     return _plot(rows, tolerance, band, path, title)
 
 
+def write_assembly(motion: dict, path) -> dict:
+    """``assembly.glb``: the assembly as it runs over one lobe of the WG turn
+    (:mod:`gearcad.checks.assembly_motion`, written by :mod:`gearcad.pictures.gltf`); returns
+    what ``report.json`` says of it (its file, size, keyframes and how closely its rigid tooth
+    poses follow the check's field, mm)."""
+    from gearcad.checks.assembly_motion import scene
+    from gearcad.pictures.gltf import write_glb
+
+    path = write_glb(path, **scene(motion))
+    return {"file": path.name, "bytes": path.stat().st_size,
+            "keyframes": int(len(motion["times"])), "seconds": float(motion["times"][-1]),
+            "wg_turn": float(motion["theta"][-1]),
+            "residual": {k: float(v) for k, v in motion["residual"].items()}}
+
+
 def write_report(ctx: CheckContext, report: dict, out_dir,
                  before_commit: Callable[[], None] | None = None) -> Path:
     """Plots, ``report.html`` and ``report.json`` into ``out_dir/check/`` (atomically).
@@ -606,6 +621,8 @@ def write_report(ctx: CheckContext, report: dict, out_dir,
             figs["animation"] = write_animation(
                 parts["frames"], parts["check"], tmp / "mesh_animation.gif",
                 f"Teeth in mesh over one lobe, built parts: {name}")
+        if parts is not None and parts.get("assembly") is not None:
+            report["assembly"] = write_assembly(parts["assembly"], tmp / "assembly.glb")
         contact = report.get("contact")
         report["figures"] = {k: p.name for k, p in figs.items()}
         ctx.timings["report"] = time.perf_counter() - t
@@ -618,6 +635,8 @@ def write_report(ctx: CheckContext, report: dict, out_dir,
     report["paths"] = {"dir": str(target), "html": str(target / "report.html"),
                        "json": str(target / "report.json"),
                        **{k: str(target / v) for k, v in report["figures"].items()}}
+    if "assembly" in report:
+        report["paths"]["assembly"] = str(target / report["assembly"]["file"])
     ctx.say(f"  wrote {target / 'report.html'}, report.json and {len(figs)} pictures")
     return target
 
@@ -698,14 +717,16 @@ def check_all(design: Design, out_dir, angles: int | None = None, cs_principle: 
 
 
 def start_parts_job(settings: CheckSettings, built: dict | None = None, fs_step=None,
-                    cs_step=None, parallel: bool = True):
+                    cs_step=None, parallel: bool = True, handover=None):
     """The mesh check of the built parts, started now beside what follows (None where the
-    settings skip it): :func:`gearcad.checks.parts_job.start`."""
+    settings skip it): :func:`gearcad.checks.parts_job.start` (``handover``: the folder the
+    solids worker hands its parts over in)."""
     if not settings.run_3d:
         return None
     from gearcad.checks import parts_job
 
-    return parts_job.start(settings, built, fs_step, cs_step, parallel=parallel)
+    return parts_job.start(settings, built, fs_step, cs_step, parallel=parallel,
+                           handover=handover)
 
 
 def evaluate(design: Design, settings: CheckSettings, analysis=None,

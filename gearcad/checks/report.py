@@ -550,7 +550,7 @@ def write_html(path: Path, report: dict, figures: dict[str, Path], design=None,
     """The report page: the verdict box (with every reason it is amber), the verdict's parts
     and rule, then :data:`PAGE_SECTIONS`."""
     parts = (_head_sections(report, design, contact) + _figure_sections(figures, captions)
-             + _detail_sections(report) + ["</body></html>"])
+             + _file_links(report) + _detail_sections(report) + ["</body></html>"])
     return outputs.write_text(path, "\n".join(parts))
 
 
@@ -601,6 +601,22 @@ def _figure_sections(figures: dict[str, Path], captions: dict | None) -> list[st
                      f"{html.escape(captions.get(key, FIGURE_TITLES.get(key, key)))}"
                      f"</figcaption></figure>")
     return parts
+
+
+def _file_links(report: dict) -> list[str]:
+    """Links to the files beside the page: the assembly as it runs (``assembly.glb``)."""
+    a = report.get("assembly")
+    if not a:
+        return []
+    r = a["residual"]
+    name = html.escape(a["file"])
+    return [f"<p id='assembly'><b>The assembly as it runs:</b> <a href='{name}'>{name}</a> "
+            f"({a['bytes'] / 1e6:.2f} MB, binary glTF: open it in a glTF viewer or Blender), "
+            f"one lobe of the WG turn in {a['keyframes']} keyframes over {a['seconds']:g} s, "
+            f"looping. Each FS tooth rides on the deformed neutral curve as a rigid body, "
+            f"within {r['teeth'] * 1e3:.2f} {MU} of the check's field in every section "
+            f"(the rim within {r['rim'] * 1e3:.2f} {MU}); a viewing file, the clearances "
+            f"are the report's.</p>"]
 
 
 def _detail_sections(report: dict) -> list[str]:

@@ -309,6 +309,39 @@ def load_kernel() -> None:
     from gearcad.solids import export, parts  # noqa: F401
 
 
+#: the toothed parts the mesh check of the built parts takes (:func:`hand_over`)
+HANDED_OVER = ("flexspline", "circular_spline")
+
+
+def hand_over(folder, parts: dict) -> None:
+    """Write the B-rep of each toothed part of ``parts`` into ``folder`` as
+    ``<part>.brep`` (OCCT's binary format: the exact geometry, no triangulation), each file
+    whole or not at all, so that the mesh check of the built parts, running in a process of
+    its own, takes the solids exported here instead of building them again. ``folder`` None:
+    nothing to do."""
+    if folder is None:
+        return
+    from OCP.BinTools import BinTools, BinTools_FormatVersion
+
+    for name in HANDED_OVER:
+        if name in parts:
+            final = Path(folder) / f"{name}.brep"
+            tmp = final.with_name(f".{name}.brep.part")
+            if not BinTools.Write_s(parts[name].wrapped, str(tmp), False, False,
+                                    BinTools_FormatVersion.BinTools_FormatVersion_CURRENT):
+                raise BuildError(f"{name}: its B-rep could not be handed to the mesh check")
+            os.replace(tmp, final)
+
+
+def hand_over_failed(folder, message: str) -> None:
+    """Tell the mesh check waiting on ``folder`` that the parts will not come."""
+    if folder is not None:
+        try:
+            (Path(folder) / "failed").write_text(one_line(message) + "\n", encoding="utf-8")
+        except OSError:
+            pass                                    # the caller has removed the folder
+
+
 def make_parts(design, analysis, progress=print):
     """The part dimensions and the three parts (build123d objects, each checked valid when
     built). Returns (dims, parts, outline checks, seconds)."""
@@ -324,7 +357,7 @@ def make_parts(design, analysis, progress=print):
 
 
 def build_all(design, analysis, out_dir, formats=DEFAULT_FORMATS, stl_tolerance=None,
-              progress=print, built=None, parallel: bool = True) -> dict:
+              progress=print, built=None, parallel: bool = True, handover=None) -> dict:
     """Build the three parts and write the requested exports into ``out_dir`` (the design's
     folder, e.g. ``out/<name>``; files land directly in it). Returns {file kind: Path}.
     ``built``: the result of :func:`make_parts`, when the parts are already built.
@@ -337,7 +370,10 @@ def build_all(design, analysis, out_dir, formats=DEFAULT_FORMATS, stl_tolerance=
     the parts not yet built are built in two halves, the flexspline here and the circular
     spline and wave generator there, each half writing its own exports (:func:`split_build`);
     parts already built share their exports (:func:`run_jobs`). The assembly is composed from
-    the part files once both halves are done. The files are the same either way."""
+    the part files once both halves are done. The files are the same either way.
+
+    ``handover``: a folder where each toothed part's B-rep is written as soon as it is built
+    (:func:`hand_over`), for the mesh check of the built parts running beside."""
     from gearcad.solids import export as E
 
     say = progress or (lambda *_: None)
@@ -356,13 +392,14 @@ def build_all(design, analysis, out_dir, formats=DEFAULT_FORMATS, stl_tolerance=
         say(f"building {design.name}: FS {design.z1} teeth, CS {design.z2} teeth")
     else:
         dims, parts, checks, timings["solids"] = built or make_parts(design, analysis, say)
+        hand_over(handover, parts)
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = temp_dir(out_dir, "build")
     try:
         if split:
             parts, solids, checks, seconds, timings["solids"] = split_build(
-                analysis, dims, formats, tmp, fine, coarse, say)
+                analysis, dims, formats, tmp, fine, coarse, say, handover)
         else:
             seconds = run_jobs(export_jobs(formats, parts, dims, analysis, tmp, fine, coarse),
                                parallel)
@@ -410,17 +447,21 @@ def build_all(design, analysis, out_dir, formats=DEFAULT_FORMATS, stl_tolerance=
 FORKED_PARTS = ("circular_spline", "wave_generator")
 
 
-def split_build(analysis, dims, formats, tmp: Path, fine: float, coarse: float, say):
+def split_build(analysis, dims, formats, tmp: Path, fine: float, coarse: float, say,
+                handover=None):
     """The parts built and exported in two processes: the flexspline (and the DXF) here, the
     circular spline and the wave generator in a forked child, which sends back its timings,
     what design.json says of its parts and its progress lines. Returns (the parts built here,
-    the solid records of all three, the outline checks, {file: seconds}, solids seconds)."""
+    the solid records of all three, the outline checks, {file: seconds}, solids seconds).
+    Each half hands its toothed part over as soon as it is built (:func:`hand_over`)."""
     from gearcad.solids.parts import build_parts
 
     t0 = time.perf_counter()
-    with forked(_child_parts, analysis, dims, formats, tmp, fine, coarse) as theirs_done:
+    with forked(_child_parts, analysis, dims, formats, tmp, fine, coarse,
+                handover) as theirs_done:
         mine = build_parts(analysis, dims, say, names=("flexspline",))
         t_mine = time.perf_counter() - t0
+        hand_over(handover, mine)
         seconds = _timed(export_jobs(formats, mine, dims, analysis, tmp, fine, coarse))
         payload = theirs_done()
     lines, theirs, solids, checks, t_theirs = payload
@@ -433,7 +474,7 @@ def split_build(analysis, dims, formats, tmp: Path, fine: float, coarse: float, 
     return mine, solids, checks, seconds, max(t_mine, t_theirs)
 
 
-def _child_parts(conn, analysis, dims, formats, tmp, fine, coarse):
+def _child_parts(conn, analysis, dims, formats, tmp, fine, coarse, handover=None):
     from gearcad.solids.parts import build_parts
 
     try:
@@ -441,6 +482,7 @@ def _child_parts(conn, analysis, dims, formats, tmp, fine, coarse):
         t = time.perf_counter()
         parts = build_parts(analysis, dims, lines.append, names=FORKED_PARTS)
         t_parts = time.perf_counter() - t
+        hand_over(handover, parts)
         seconds = _timed(export_jobs(formats, parts, dims, analysis, tmp, fine, coarse))
         conn.send(("ok", (lines, seconds, solid_records(parts), outline_checks(parts),
                           t_parts)))

@@ -47,6 +47,12 @@ class BuildWorker:
         """Hand the analysis to a worker started without one (it waits for it)."""
         self._conn.send(("analysis", analysis))
 
+    def failed(self) -> bool:
+        """Whether the worker has ended without delivering its files (an error, or killed);
+        :meth:`result` then raises why."""
+        return not self._reader.is_alive() and (self._outcome is None
+                                                or self._outcome[0] == "error")
+
     def result(self) -> dict:
         """The files written ({kind: Path}); raises the build's DesignError or BuildError."""
         from gearcad.core.errors import BuildError
@@ -87,6 +93,9 @@ class _InCaller:
         except Exception as exc:  # noqa: BLE001 - raised again by result()
             self._outcome = ("error", exc)
 
+    def failed(self) -> bool:
+        return self._outcome is not None and self._outcome[0] == "error"
+
     def result(self) -> dict:
         kind, payload = self._outcome
         if kind == "error":
@@ -107,6 +116,8 @@ def _child(conn, design, analysis, out_dir, formats, kwargs):
     from gearcad.core.errors import BuildError, DesignError
 
     signal.signal(signal.SIGTERM, _stop)
+    from gearcad.solids.build import hand_over_failed
+
     try:
         from gearcad.solids.build import build_all, load_kernel
 
@@ -119,10 +130,12 @@ def _child(conn, design, analysis, out_dir, formats, kwargs):
     except EOFError:
         pass                                    # the caller ended before the analysis
     except (DesignError, BuildError) as exc:
+        hand_over_failed(kwargs.get("handover"), str(exc))
         conn.send(("error", exc))
     except BaseException as exc:  # noqa: BLE001 - reported to the caller as one line
         from gearcad.core.errors import one_line
 
+        hand_over_failed(kwargs.get("handover"), str(exc))
         conn.send(("error", BuildError(f"{design.name}: the solids failed ({one_line(exc)})")))
     finally:
         conn.close()
@@ -132,7 +145,8 @@ def start_build(design, analysis, out_dir, formats, progress=print, **kwargs):
     """Start :func:`~gearcad.solids.build.build_all` in a forked worker; returns an object with
     ``result()`` (waits; the files written, or the build's error raised), ``close()`` and, for
     ``analysis=None`` (the worker loads the CAD kernel and waits), ``send_analysis(a)``.
-    ``kwargs`` go to ``build_all`` (``stl_tolerance``)."""
+    ``kwargs`` go to ``build_all`` (``stl_tolerance``; ``handover``: the folder where the
+    toothed parts' B-reps are handed to the mesh check of the built parts)."""
     from gearcad.solids.build import can_fork
 
     if not can_fork():

@@ -1,0 +1,103 @@
+"""The main job's mesh check takes the parts the job exports (built once, handed over by the
+solids worker), or the STEP files given with ``--fs-step`` / ``--cs-step``."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("build123d")
+
+from gearcad.cli import main  # noqa: E402
+
+ANGLES = 37
+
+
+def _nominal_template(reference_path, tmp: Path) -> Path:
+    tpl = tmp / "nominal.toml"
+    tpl.write_text(reference_path.read_text(encoding="utf-8").replace(
+        "[check]", "[check]\nconing = false", 1), encoding="utf-8")
+    return tpl
+
+
+@pytest.fixture(scope="module")
+def step_files(exact_analysis, tmp_path_factory):
+    """The circular spline as the job exports it, turned 8e-5 rad about its axis, and the
+    flexspline, as STEP files."""
+    from build123d import Axis, export_step
+
+    from gearcad.solids.dims import part_dims
+    from gearcad.solids.parts import build_parts
+
+    d = tmp_path_factory.mktemp("steps")
+    parts = build_parts(exact_analysis, part_dims(exact_analysis.design, exact_analysis),
+                        names=("flexspline", "circular_spline"))
+    export_step(parts["circular_spline"].rotate(Axis.Z, math.degrees(8e-5)),
+                d / "cs_turned.step")
+    export_step(parts["flexspline"], d / "fs.step")
+    return d
+
+
+def _run(*argv):
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main(["run", *map(str, argv)])
+    return rc, out.getvalue().splitlines(), err.getvalue().strip().splitlines()
+
+
+def test_run_judges_the_given_circular_spline_and_takes_the_exported_flexspline(
+        step_files, reference_path, tmp_path):
+    tpl = _nominal_template(reference_path, tmp_path)
+    root = tmp_path / "out"
+    rc, lines, err = _run(tpl, "--out", root, "--angles", ANGLES, "--formats", "dxf",
+                          "--skip-load", "--cs-step", step_files / "cs_turned.step")
+    assert rc in (0, 3), err
+    folder = root / "hd20-i80-published"
+    rep = json.loads((folder / "check" / "report.json").read_text())
+    pc = rep["parts_check"]
+    assert pc["sources"]["circular_spline"].endswith("cs_turned.step")
+    assert pc["sources"]["flexspline"] == "built"
+    # the flexspline the mesh check takes is the one the job built for its export
+    assert any("took the flexspline as exported" in ln for ln in lines)
+    assert not any("built the flexspline" in ln for ln in lines)
+    # the design's own CS agrees with the 2D engine within the band; the turned one closes a
+    # flank by far more than the band, so the mesh check's clearance moves off the 2D one
+    row = rep["summary"]["face_width"][0]
+    assert abs(row["clearance_mesh"] - row["clearance_2d"]) > 1e-3
+    assert row["disagrees"] and rep["summary"]["parts_check"].startswith("differs")
+    res = json.loads((folder / "result.json").read_text())
+    assert res["check"]["summary"]["parts_check"] == rep["summary"]["parts_check"]
+    # nothing left beside the design's folder (the handed-over parts are removed)
+    assert sorted(p.name for p in root.iterdir() if not p.name.startswith(".")) \
+        == ["hd20-i80-published"]
+
+
+def test_run_refuses_a_wrong_step_file_in_one_line(step_files, reference_path, tmp_path):
+    tpl = _nominal_template(reference_path, tmp_path)
+    root = tmp_path / "out"
+    # the flexspline given as the circular spline: valid, on the axis, not this part
+    rc, _, err = _run(tpl, "--out", root, "--angles", 9, "--formats", "dxf", "--skip-load",
+                      "--cs-step", step_files / "fs.step")
+    assert rc == 2 and len(err) == 1 and err[0].startswith("gearcad: error: fs.step"), err
+    assert "Traceback" not in "\n".join(err)
+    assert not (root / "hd20-i80-published").exists()      # the output root as it was
+    rc, _, err = _run(tpl, "--out", root, "--fs-step", tmp_path / "missing.step")
+    assert rc == 2 and len(err) == 1 and "--fs-step" in err[0] and "no such file" in err[0]
+    rc, _, err = _run(tpl, "--out", root, "--no-3d", "--cs-step", step_files / "fs.step")
+    assert rc == 2 and len(err) == 1 and "--cs-step" in err[0] and "--no-3d" in err[0]
+
+
+def test_api_run_refuses_step_files_without_the_mesh_check(reference_design, step_files,
+                                                          tmp_path):
+    import gearcad
+    from gearcad.core.errors import DesignError
+
+    with pytest.raises(DesignError, match="fs_step/cs_step"):
+        gearcad.run(reference_design, tmp_path / "x", run_3d=False, progress=None,
+                    cs_step=step_files / "cs_turned.step")
+    assert not (tmp_path / "x").exists()
