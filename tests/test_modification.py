@@ -129,8 +129,32 @@ def lofted(modified, tmp_path_factory):
     return dims, rim, export_step(rim, tmp_path_factory.mktemp("rim") / "rim.step")
 
 
-@pytest.mark.xfail(strict=True, reason="the ruled faces between sections are B-spline "
-                   "surfaces: the lofted rim's STEP is about 6.3 MB, the aim is 3 MB")
+def test_lofted_rim_is_made_of_exact_faces(lofted):
+    """Between two sections every flank piece of the modified rim is a surface of linear
+    extrusion (an arc) or a plane (a line), every tip and root circle a surface of revolution;
+    no B-spline surface, and no boolean seam: the lateral faces are the 2 x 10 pieces of each
+    tooth."""
+    from collections import Counter
+
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+    from OCP.TopAbs import TopAbs_FACE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    kinds = Counter()
+    ex = TopExp_Explorer(lofted[1].wrapped, TopAbs_FACE)
+    while ex.More():
+        kinds[str(BRepAdaptor_Surface(TopoDS.Face(ex.Current())).GetType()).split("_")[-1]] += 1
+        ex.Next()
+    assert kinds["SurfaceOfExtrusion"] == 2 * 160 * 4
+    assert kinds["SurfaceOfRevolution"] == 2 * 160 * 2
+    assert kinds["Cylinder"] == 1                       # the bore
+    assert set(kinds) == {"SurfaceOfExtrusion", "SurfaceOfRevolution", "Cylinder", "Plane"}
+
+
+@pytest.mark.xfail(strict=True, reason="3 sections x 10 pieces of 160 teeth: about 8,000 "
+                   "edges and 3,200 lateral faces, 4.8 MB of STEP with exact faces (6.3 MB "
+                   "lofted); the aim is 3 MB")
 def test_lofted_rim_step_size(lofted):
     assert lofted[2].stat().st_size < 3e6
 
@@ -143,7 +167,7 @@ def test_lofted_rim_carries_the_law(modified, lofted):
 
     d, a, (mod, _, _) = modified
     dims, rim, path = lofted
-    assert rim.volume_brep == pytest.approx(rim.volume_sections, rel=1e-7)
+    assert rim.volume_brep == pytest.approx(rim.volume_sections, rel=1e-9)
     read = import_step(str(path))            # build123d's reader (OCCT underneath)
     assert read.is_valid
     shape = read.wrapped
@@ -155,6 +179,44 @@ def test_lofted_rim_carries_the_law(modified, lofted):
     for z, want in ((0.0, ends["shift_front"]), (dims.face_width, ends["shift_rear"])):
         r = _cap_tip_radius(shape, z)
         assert r - nominal == pytest.approx(want, abs=1e-4)
+
+
+def test_modified_flexspline_joins_rim_and_body_without_a_boolean(modified, lofted, tmp_path):
+    """The modified FS is one closed shell of the rim's exact faces and the cup body's faces
+    (the body's end face at the rim's rear end left out, the bore continued to the front):
+    valid, of the rim's volume (Simpson's rule of the sections) plus the body's, no face of
+    the rim split by a fuse, and its STL watertight."""
+    import trimesh
+
+    from gearcad.solids import kernel as K
+    from gearcad.solids import parts as P
+    from gearcad.solids.export import export_stl
+
+    d, a, _ = modified
+    dims, rim, _ = lofted
+    fs = P.Flexspline(a, dims)
+    assert fs.is_valid
+    body = K.single_solid(K.revolve(K.xz_profile_face(P._fs_body_profile(dims))), "body")
+    holes = K.cylinders(P.bolt_centers(dims.bolt_count, dims.bolt_circle_diameter),
+                        dims.bolt_hole_diameter / 2, dims.length - dims.hub_thickness - 1.0,
+                        dims.hub_thickness + 2.0)
+    body = K.cut(body, holes)
+    assert fs.volume_brep == pytest.approx(rim.volume_sections + K.volume(body), rel=1e-9)
+    # the rim's lateral faces are in the part as built (the same shapes)
+    lateral = set(map(hash, fs.rim.rim_faces.lateral))
+    from OCP.TopAbs import TopAbs_FACE
+    from OCP.TopExp import TopExp_Explorer
+
+    ex, found = TopExp_Explorer(fs.wrapped, TopAbs_FACE), 0
+    while ex.More():
+        found += hash(ex.Current()) in lateral
+        ex.Next()
+    assert found == len(lateral) == 2 * 160 * 10
+    band = (min(s["root_radius"] for s in rim.sections) - 1e-6,
+            max(s["tip_radius"] for s in rim.sections) + 1e-6)
+    mesh = trimesh.load(export_stl(fs, tmp_path / "flexspline.stl", band))
+    assert mesh.is_watertight
+    assert abs(mesh.volume - fs.volume_brep) / fs.volume_brep < 1e-4
 
 
 def _cap_tip_radius(shape, z: float) -> float:

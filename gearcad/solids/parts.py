@@ -150,13 +150,19 @@ def _modified_rim(part, analysis, dims, mod, check: bool):
                                        "modification.* keys)", fs_kink_tol(d))
     for o in outlines[1:]:
         check_outline(o, "flexspline section outline (modification.* keys)", fs_kink_tol(d))
+    part.rim_faces = None
     with K.kernel_step("modified flexspline rim (modification.*, flexspline.face_width)"):
         if len(zs) == 2 and profiles[0] == profiles[1]:
             ccw = MD.ccw(outlines[0], K)
             face = K.planar_face(K.outline_wire(ccw), [K.circle_wire(dims.r_bore, ccw=False)])
             solid = K.single_solid(K.prism(face, b), "flexspline rim")
         else:
-            solid = MD.lofted_rim(outlines, zs, dims.r_bore, K)
+            built = MD.analytic_rim([MD.ccw(o, K) for o in outlines], zs, dims.r_bore,
+                                    dims.r_wall_outer)
+            if built is not None:
+                solid, part.rim_faces = built
+            else:
+                solid = MD.lofted_rim(outlines, zs, dims.r_bore, K)
     part.volume_brep = K.check_valid(solid, "flexspline rim") if check else None
 
     def area(z):
@@ -229,11 +235,18 @@ class Flexspline(BasePartObject):
                                     f.bolt_hole_diameter / 2, f.length - f.hub_thickness - 1.0,
                                     f.hub_thickness + 2.0)
                 body = K.single_solid(K.cut(body, tools), "flexspline body")
-        with K.kernel_step("flexspline (rim + body fuse, flexspline.face_width)"):
-            solid = K.single_solid(K.fuse_touching(rim.wrapped, body,
-                                                   curved=getattr(rim, "modification", None)
-                                                   is not None),
-                                   "flexspline")
+        faces = getattr(rim, "rim_faces", None)
+        if faces is not None:     # a modified rim of exact faces: joined to the body directly
+            from gearcad.solids.modified import joined_with_body
+
+            with K.kernel_step("flexspline (rim + body, flexspline.face_width)"):
+                solid = joined_with_body(faces, body, f.r_bore, f.r_wall_outer)
+        else:
+            with K.kernel_step("flexspline (rim + body fuse, flexspline.face_width)"):
+                solid = K.single_solid(K.fuse_touching(rim.wrapped, body,
+                                                       curved=getattr(rim, "modification",
+                                                                      None) is not None),
+                                       "flexspline")
         self.volume_brep = K.check_valid(solid, "flexspline")
         self.rim = rim
         self.dims = f
