@@ -455,28 +455,37 @@ class DesignResult:
     history_path: Path | None
     plot_path: Path | None
     check: CheckResult = field(repr=False, default=None)
+    check_seconds: float = 0.0   # the re-checks after the search
+    summary_path: Path | None = None     # synthesis.json
 
 
-#: how a synthesised design is re-checked: the nominal section by the 2D engine, as the
-#: search judged it (the search does not yet vary the tooth along the face width, so the cup's
-#: coning is left to ``[modification]`` and to ``gearcad check`` of the written template)
+#: the cheap re-check of the search's candidates: the nominal section by the 2D engine at the
+#: check's full angle count, as the search judged it; the candidate that agrees is then
+#: checked in full (the whole face width under the coning model, the mesh check of the built
+#: parts) with the design's own ``[check]`` settings
 SYNTHESIS_CHECK = {"run_3d": False, "coning": False}
 
 
-def design(size: float, ratio: float, lobes: int = 2, *, model: str | None = None,
-           objective=("load-sharing",), base=None, margin: float = 0.0, seed: int = 0,
-           budget_evals: int = DESIGN_EVALS, budget_seconds: float = DESIGN_SECONDS,
-           jobs: int = 1, out=None, name: str | None = None,
-           max_fit: float | None = None, on_progress: Callable[[dict], None] | None = None,
-           progress: Progress = None) -> DesignResult:
+def design(size: float | None = None, ratio: float | None = None, lobes: int | None = None, *,
+           model: str | None = None, objective=("load-sharing",), base=None,
+           margin: float = 0.0, seed: int = 0, budget_evals: int = DESIGN_EVALS,
+           budget_seconds: float = DESIGN_SECONDS, jobs: int = 1, out=None,
+           name: str | None = None, max_fit: float | None = None,
+           on_progress: Callable[[dict], None] | None = None,
+           progress: Progress = None, recheck: dict | None = None) -> DesignResult:
     """A double-arc tooth for ``size`` (pitch diameter size/10 in) and ``ratio`` with
-    ``lobes`` that meshes with ``margin`` (mm) and is best for ``objective`` (one or two of
-    ``load-sharing``, ``backlash``, ``pressure``), searched by differential evolution from
-    ``base`` (a template path or dict; default the reference design) scaled to the module
-    (:mod:`gearcad.checks.synthesis`). The best design is written to ``out`` (a .toml path;
-    with ``design.csv`` and ``design.png`` beside it) and re-checked in full from the written
-    file: ``load_design`` + :func:`analyze` + :func:`check`. One-line DesignError for an
-    impossible request (nothing written)."""
+    ``lobes`` that meshes over the whole face width with ``margin`` (mm) and is best for
+    ``objective`` (one or two of ``load-sharing``, ``backlash``, ``pressure``), searched by
+    differential evolution from ``base`` (a template path or dict; default the published
+    design) scaled to the module (:mod:`gearcad.checks.synthesis`). Without ``size`` and
+    ``ratio`` they are the base's own (its module, z1 and lobes). The written template carries
+    the base's ``[modification]`` with the allowance raised to ``margin`` and the automatic
+    axial law. The best design is written to ``out`` (a .toml path; with ``design.csv``,
+    ``design.png`` and ``synthesis.json`` beside it) and re-checked in full from the written
+    file: ``load_design`` + :func:`analyze` + :func:`check` with the design's ``[check]`` (the
+    coning sections and the mesh check of the built parts included; ``recheck``: settings of
+    :func:`check` that override those, e.g. ``{"run_3d": False}``). One-line DesignError for
+    an impossible request (nothing written)."""
     from gearcad.checks import synthesis as syn
     from gearcad.core.design import design_from_dict
     from gearcad.files.templates import load_design, read_toml
@@ -485,6 +494,12 @@ def design(size: float, ratio: float, lobes: int = 2, *, model: str | None = Non
     if base is None:
         base = Path(__file__).resolve().parents[1] / "templates" / "hd20-i80-published.toml"
     raw = base if isinstance(base, dict) else read_toml(Path(base))
+    if size is None or ratio is None:
+        if size is not None or ratio is not None:
+            raise DesignError("size and ratio: give both, or neither (the base's own gear)")
+        size, ratio, own_lobes = syn.base_size_ratio(raw)
+        lobes = own_lobes if lobes is None else lobes
+    lobes = 2 if lobes is None else lobes
     objective = (objective,) if isinstance(objective, str) else tuple(objective)
     req = syn.make_request(raw, size, ratio, lobes, model, objective, margin, name,
                            syn.MAX_FIT if max_fit is None else max_fit)
@@ -495,58 +510,114 @@ def design(size: float, ratio: float, lobes: int = 2, *, model: str | None = Non
                         jobs=jobs, progress=on_progress)
     say(f"  search: {len(result.history)} evaluations in {result.seconds:.1f} s, "
         f"{result.stopped}")
-    # the best candidates, re-checked in full until one agrees with what the search claimed
-    tried = [r for r in result.ranked if r["valid"]][:RECHECKS] or [result.ranked[0]]
-    chosen = None
+    t_check = time.perf_counter()
+    # the best candidates of the search that it claims mesh, best first: each whose nominal
+    # section agrees at the check's angles is written and checked in full from its file, as a
+    # user would, until one meshes over the whole face width; where none does (or the search
+    # found no feasible candidate), the best candidate checked is written with its verdict
+    valid = [r for r in result.ranked if r["valid"]]
+    tried = [r for r in valid if r["feasible"]][:RECHECKS] or valid[:1] or [result.ranked[0]]
+    chosen = fallback = None
     for row in tried:
         x = [row[k] for k in syn.PARAMETERS]
         template = syn.template_of(req, x)
-        claimed = "meshes" if row.get("valid") and row.get("slack_mesh", -1.0) >= 0 else \
-            "interferes"
+        claimed = syn.claimed_verdict(row)
         try:
-            full = check(analyze(design_from_dict(template)), **SYNTHESIS_CHECK)
+            cheap = check(analyze(design_from_dict(template)), **SYNTHESIS_CHECK)
+            if cheap.verdict != claimed and fallback is not None:
+                continue
+            say(f"  full check of candidate {row.get('eval')}: the whole face width and the "
+                "built parts")
+            if out_path is not None:
+                written = load_design(_write_template(out_path, template, req, result))
+            else:
+                written = design_from_dict(template)
+            full = check(analyze(written), **(recheck or {}))
         except GearcadError:
             continue
-        chosen = (row, template, claimed, full)
-        if full.verdict == claimed and (row["feasible"] or not result.ranked[0]["feasible"]):
+        if full.meshes and claimed == "meshes":
+            chosen = (row, template, claimed, full)
             break
+        fallback = fallback or (row, template, claimed, full)
+    chosen = chosen or fallback
     if chosen is None:
         raise SolveError("synthesis: no candidate of the search is a valid tooth "
                          f"({result.ranked[0].get('error', '')})")
     row, template, claimed, full = chosen
-    paths = {"toml": None, "csv": None, "png": None}
+    paths = {"toml": None, "csv": None, "png": None, "json": None}
     if out_path is not None:
         paths = _write_design(out_path, template, req, result, row)
-        # re-checked from the written file, as a user would
-        full = check(analyze(load_design(paths["toml"])), **SYNTHESIS_CHECK)
-    return DesignResult(
+    r = DesignResult(
         name=req.name, template=template, objective=row.get("objective", math.nan),
         terms={k[5:]: v for k, v in row.items() if k.startswith("term_")},
         slacks={k[6:]: v for k, v in row.items() if k.startswith("slack_")},
         meshes=full.meshes, verdict=full.verdict, claimed=claimed,
         evaluations=len(result.history), seconds=result.seconds, stopped=result.stopped,
         budget_ran_out=result.budget_ran_out, path=paths["toml"], history_path=paths["csv"],
-        plot_path=paths["png"], check=full)
+        plot_path=paths["png"], check=full, check_seconds=time.perf_counter() - t_check,
+        summary_path=paths["json"])
+    if out_path is not None:
+        from gearcad.files.outputs import write_json
+
+        write_json(paths["json"], synthesis_summary(r, req, row))
+    return r
+
+
+def synthesis_summary(r: DesignResult, req, row: dict) -> dict:
+    """``synthesis.json``: what was asked, what the search found and what the full check of
+    the written template says (lengths mm, clearances um)."""
+    from gearcad.checks import synthesis as syn
+
+    t, wg = r.template["tooth"], r.template["wave_generator"]
+    return {"name": r.name, "size": req.size, "ratio": req.ratio, "lobes": req.lobes,
+            "module_mm": req.module, "objectives": list(req.objectives),
+            "objective": r.objective, "terms": r.terms,
+            "slacks_um": {k: v * 1e3 for k, v in r.slacks.items()},
+            "margin_um": req.margin * 1e3,
+            "parameters": {k: (wg[k] if k == "kappa" else t[k]) for k in syn.PARAMETERS},
+            "derived": {"lf": t["lf"], "Xf": t["Xf"]},
+            "modification": dict(r.template.get("modification") or {}),
+            "evaluations": r.evaluations, "search_seconds": r.seconds,
+            "check_seconds": r.check_seconds, "stopped": r.stopped,
+            "budget_ran_out": r.budget_ran_out, "candidate_eval": row.get("eval"),
+            "feasible": bool(row.get("feasible")),
+            "claimed": r.claimed, "verdict": r.verdict, "meshes": r.meshes,
+            "verdict_text": r.check.verdict_text,
+            "min_clearance_um": r.check.min_clearance * 1e3,
+            "tolerance_um": r.check.tolerance * 1e3,
+            # the margin over the whole face width by the full check (the search judged the
+            # nominal section)
+            "margin_kept": bool(r.check.min_clearance >= req.margin - r.check.tolerance)}
+
+
+def _write_template(out_path: Path, template: dict, req, result) -> Path:
+    import tomli_w
+
+    from gearcad.files.outputs import checked_output, write_text
+
+    target = checked_output(out_path)
+    mod = template.get("modification") or {}
+    head = (f"# {req.name}: a synthesised double-arc tooth (gearcad design), size {req.size:g}, "
+            f"ratio {req.ratio:g}, {req.lobes} lobes.\n"
+            f"# Objective {', '.join(req.objectives)}; search: {len(result.history)} "
+            f"evaluations, {result.stopped}.\n"
+            "# The concave centre (lf, Xf) is derived so that the tooth is exactly G1.\n"
+            f"# [modification]: axial {mod.get('axial', 'none')!r}, backlash allowance "
+            f"{mod.get('backlash_allowance', 0.0):g} um (the margin asked for: "
+            f"{req.margin * 1e3:g} um).\n")
+    write_text(target, head + tomli_w.dumps(template))
+    return target
 
 
 def _write_design(out_path: Path, template: dict, req, result, row) -> dict:
     import csv
     import io
 
-    import tomli_w
-
     from gearcad.checks import synthesis as syn
-    from gearcad.files.outputs import checked_output, write_text
+    from gearcad.files.outputs import write_text
     from gearcad.pictures.synthesis import plot_history
 
-    target = checked_output(out_path)
-    terms = ", ".join(f"{k[5:]} {v:.6g}" for k, v in row.items() if k.startswith("term_"))
-    head = (f"# {req.name}: a synthesised double-arc tooth (gearcad design), size {req.size:g}, "
-            f"ratio {req.ratio:g}, {req.lobes} lobes.\n"
-            f"# Objective {', '.join(req.objectives)}: {terms}; search: "
-            f"{len(result.history)} evaluations, {result.stopped}.\n"
-            "# The concave centre (lf, Xf) is derived so that the tooth is exactly G1.\n")
-    write_text(target, head + tomli_w.dumps(template))
+    target = _write_template(out_path, template, req, result)
     rows = list(result.history)
     cols: list[str] = []
     for r in rows:
@@ -567,4 +638,5 @@ def _write_design(out_path: Path, template: dict, req, result, row) -> dict:
     png = plot_history(target.with_name("design.png"), [r["eval"] for r in rows],
                        [r["objective"] if r.get("feasible") else math.nan for r in rows],
                        [bool(r.get("feasible")) for r in rows], req.name, pareto, names)
-    return {"toml": target, "csv": csv_path, "png": png}
+    return {"toml": target, "csv": csv_path, "png": png,
+            "json": target.with_name("synthesis.json")}

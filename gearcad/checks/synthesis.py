@@ -8,10 +8,17 @@ tooth, in module units (:data:`PARAMETERS`: ``rho_a``, ``rho_f``, ``delta_L_deg`
 the module (:data:`BOUNDS`); the concave centre (``lf``, ``Xf``) is derived so that the tooth
 is exactly G1 (:func:`gearcad.core.design.derive_g1_offsets`).
 
-One evaluation (:func:`evaluate`) is the conjugate analysis, the exact 2D sweep over
-``angles`` WG angles, the backlash of the first teeth and the Hertz contact pressure. Its
-constraints, each with a slack (>= 0: satisfied): the verdict with ``margin`` (min clearance
->= margin - tolerance, the tolerance of the check: the flank deviation + 1 nm), the tooth
+The written template carries a ``[modification]`` (:func:`request_modification`): the base's,
+with the backlash allowance raised to the requested ``margin`` (the FS tooth thinned, so that
+the exact conjugate pair, which touches, meshes with that clearance), and ``axial = "auto"``
+where the base has no axial law (the law that brings each end section of the face width to
+the nominal section's clearance under the cup's coning, solved by the check).
+
+One evaluation (:func:`evaluate`) is the conjugate analysis, the exact 2D sweep of the nominal
+section with the modified tooth over ``angles`` WG angles, the backlash of the first teeth and
+the Hertz contact pressure. Its constraints, each with a slack (>= 0: satisfied): the verdict
+with ``margin`` (min clearance >= margin - tolerance, the tolerance of the check: the flank
+deviation + 1 nm), the tooth
 thickness at the tip and the root (:data:`TIP_MIN`, :data:`ROOT_MIN` modules), the FS rim
 thickness (:data:`RIM_MIN` of the pitch diameter) and the fit deviation of the CS arcs
 (``max_fit``). A candidate that is no valid tooth (DesignError, SolveError, a failed fit)
@@ -33,6 +40,7 @@ from typing import Callable
 
 import numpy as np
 
+from gearcad.checks.axial import SOLVE_TOL as AXIAL_SOLVE_TOL
 from gearcad.core.design import design_from_dict, derive_g1_offsets
 from gearcad.core.errors import DesignError, GearcadError
 
@@ -74,6 +82,11 @@ INVALID = 1.0e6
 INFEASIBLE = 1.0e3
 #: the score given to population members left unevaluated once the budget ran out
 UNEVALUATED = 1.0e9
+
+#: clearance the search keeps in hand in the nominal section, mm: the automatic axial law
+#: brings each end section to within its solve tolerance (20 nm) of the nominal section's
+#: clearance, and the check sweeps 181 WG angles where the search sweeps 61 (10 nm)
+MESH_GUARD = AXIAL_SOLVE_TOL + 1.0e-5
 
 #: reduced settings of the search (the written design is checked in full)
 SEARCH_SAMPLES = 1001
@@ -166,6 +179,7 @@ def make_request(base: dict, size: float, ratio: float, lobes: int = 2,
         wg["model"] = model
     wg.setdefault("kappa", 1.0)
     tooth["derive_offsets"] = True
+    raw["modification"] = request_modification(raw.get("modification"), margin)
     raw["name"] = name or f"hd{size:g}-i{ratio:g}" + (f"-n{lobes}" if lobes != 2 else "")
     for k in PARAMETERS:
         if k not in (tooth if k != "kappa" else wg):
@@ -177,12 +191,55 @@ def make_request(base: dict, size: float, ratio: float, lobes: int = 2,
     return req
 
 
+def request_modification(base: dict | None, margin: float) -> dict:
+    """The ``[modification]`` the synthesised template carries (template units: um): the
+    base's, its backlash allowance raised to ``margin`` (mm) where smaller, and the automatic
+    axial law where the base sets none (``axial`` absent or ``"none"``)."""
+    mod = dict(base or {})
+    allowance = float(mod.get("backlash_allowance", 0.0))
+    margin_um = _round(margin * 1e3, 6)
+    if margin_um > allowance:
+        mod["backlash_allowance"] = margin_um
+    if mod.get("axial", "none") == "none":
+        mod["axial"] = "auto"
+    return mod
+
+
+def base_size_ratio(base: dict) -> tuple[float, float, int]:
+    """The size (pitch diameter in tenths of an inch), ratio and lobe count of a full
+    template: ``gearcad design --from T.toml`` without ``--size``/``--ratio`` synthesises the
+    tooth of T's own gear."""
+    gear, wg = base.get("gear") or {}, base.get("wave_generator") or {}
+    try:
+        m, z1, z2 = float(gear["module"]), int(gear["z_flexspline"]), int(gear["z_circular_spline"])
+    except (KeyError, TypeError, ValueError):
+        raise DesignError("--from: the template must set gear.module, gear.z_flexspline and "
+                          "gear.z_circular_spline (or give --size and --ratio)") from None
+    lobes = int(wg.get("lobes", z2 - z1))
+    if z2 - z1 != lobes or lobes < 2:
+        raise DesignError(f"--from: z2 - z1 = {z2 - z1} must equal the WG lobes ({lobes}) and "
+                          "be >= 2")
+    return _round(m * z1 / 2.54, 9), z1 / lobes, lobes
+
+
 # ---------------------------------------------------------------------------------------------
 # vector <-> template
 
 
-def bounds_array() -> np.ndarray:
-    return np.array([BOUNDS[k] for k in PARAMETERS], dtype=float)
+def bounds_of(z1: int) -> dict:
+    """:data:`BOUNDS` for a flexspline of ``z1`` teeth: the upper bound of ``ds`` is raised to
+    ``RIM_MIN z1 - 1`` modules where that is more than 1.5, so that the rim rule stays within
+    reach at high ratios (the rim under the teeth is about ``ds + 1.3`` modules, the rule asks
+    ``RIM_MIN z1`` modules)."""
+    out = dict(BOUNDS)
+    lo, hi = out["ds"]
+    out["ds"] = (lo, max(hi, round(RIM_MIN * z1 - 1.0, 6)))
+    return out
+
+
+def bounds_array(req: Request | None = None) -> np.ndarray:
+    b = BOUNDS if req is None else bounds_of(req.template["gear"]["z_flexspline"])
+    return np.array([b[k] for k in PARAMETERS], dtype=float)
 
 
 def start_vector(req: Request) -> np.ndarray:
@@ -193,7 +250,7 @@ def start_vector(req: Request) -> np.ndarray:
     for k in PARAMETERS:
         v = wg[k] if k == "kappa" else t[k]
         x.append(v / m if k in LENGTHS else v)
-    b = bounds_array()
+    b = bounds_array(req)
     return np.clip(np.array(x, dtype=float), b[:, 0], b[:, 1])
 
 
@@ -241,15 +298,20 @@ def thicknesses(design) -> tuple[float, float]:
 
 def measure(design, analysis, angles: int) -> dict:
     """The objective terms and the raw constraint values of one analysed design."""
-    from gearcad.checks.clearance import ClearanceEngine, sweep
+    from gearcad.checks.axial import nominal_section_engine
+    from gearcad.checks.clearance import sweep
     from gearcad.checks.pipeline import penetration_tolerance
-    from gearcad.core.kinematics import make_kinematics
+    from gearcad.core.modification import modification_of
     from gearcad.engineering.contact import contact_quantities
     from gearcad.solids.dims import part_dims
 
-    engine = ClearanceEngine(analysis.profile, analysis.cs, make_kinematics(design, "exact"))
+    engine = nominal_section_engine(design, analysis.profile, analysis.cs)
     both = sweep(engine, angles).both
-    in_contact = (both <= CONTACT_TOL).sum(axis=0)
+    # teeth within 1 um of contact once the allowance is taken up (the thinning opens every
+    # flank by it along the normal)
+    allowance = modification_of(design).backlash_allowance \
+        if "modification" in (design.parts or {}) else 0.0
+    in_contact = (both <= allowance + CONTACT_TOL).sum(axis=0)
     teeth = np.arange(BACKLASH_TEETH)
     bl = engine.backlash(2 * math.pi * teeth / design.z1)
     pos = teeth > 0
@@ -261,7 +323,7 @@ def measure(design, analysis, angles: int) -> dict:
     p0 = np.asarray(cq.p0, dtype=float)
     p0 = p0[np.isfinite(p0)]
     tip, root = thicknesses(design)
-    return {"min_clearance": float(both.min()),
+    return {"min_clearance": float(both.min()), "allowance": float(allowance),
             "tolerance": float(penetration_tolerance(analysis, allowed_penetration(design))[0]),
             "flank_deviation": float(analysis.flank_deviation),
             "teeth_in_contact": float(in_contact.mean()),
@@ -281,11 +343,26 @@ def allowed_penetration(design) -> float | None:
 def slacks(req: Request, design, v: dict) -> dict:
     """Each constraint's slack (>= 0: satisfied), mm."""
     m = design.module
-    return {"mesh": v["min_clearance"] - (req.margin - v["tolerance"]),
+    return {"mesh": v["min_clearance"] - (req.margin - v["tolerance"]) - MESH_GUARD,
             "tip_thickness": v["tip_thickness"] - TIP_MIN * m,
             "root_thickness": v["root_thickness"] - ROOT_MIN * m,
             "rim_thickness": v["rim_thickness"] - RIM_MIN * m * design.z1,
             "fit_deviation": req.max_fit - v["flank_deviation"]}
+
+
+#: the search's claim for a candidate whose nominal section meets the margin but not the guard
+UNDECIDED = "undecided"
+
+
+def claimed_verdict(row: dict) -> str:
+    """What the search claims for a candidate over the face width: "meshes" where its nominal
+    section meets the margin with the guard in hand (:data:`MESH_GUARD`), "interferes" where
+    it misses the margin less the tolerance, :data:`UNDECIDED` in between (the end sections
+    may fall either side; the full check decides)."""
+    slack = row.get("slack_mesh", -math.inf) if row.get("valid") else -math.inf
+    if slack >= 0:
+        return "meshes"
+    return UNDECIDED if slack + MESH_GUARD >= 0 else "interferes"
 
 
 #: a slack is compared in these units (mm): micrometres for clearances, modules for
@@ -455,7 +532,7 @@ def search(req: Request, seed: int = 0, max_evals: int = 400, max_seconds: float
 
     if max_evals < 1:
         raise DesignError(f"budget-evals = {max_evals}: must be >= 1")
-    b = bounds_array()
+    b = bounds_array(req)
     ev = Evaluator(req, jobs, max_evals, max_seconds, progress)
 
     def callback(intermediate_result=None):

@@ -11,17 +11,20 @@ from gearcad.cli import count, error_line, number, positive
 def add_arguments(p) -> None:
     from gearcad.checks.synthesis import OBJECTIVES
 
-    p.add_argument("--size", type=positive, required=True,
-                   help="size: pitch diameter in tenths of an inch (20: 2.0 in)")
-    p.add_argument("--ratio", type=positive, required=True,
+    p.add_argument("--size", type=positive, default=None,
+                   help="size: pitch diameter in tenths of an inch (20: 2.0 in); with --ratio, "
+                        "or neither: the --from template's own gear")
+    p.add_argument("--ratio", type=positive, default=None,
                    help="reduction ratio z1 / (z2 - z1); z1 = ratio x lobes")
-    p.add_argument("--lobes", type=count(2, 8), default=2, help="WG lobes (z2 - z1)")
+    p.add_argument("--lobes", type=count(2, 8), default=None,
+                   help="WG lobes (z2 - z1); default 2, or the --from template's own")
     p.add_argument("--model", choices=("cosine", "ellipse"), default=None,
                    help="WG deformation model (default: the base template's)")
     p.add_argument("--objective", default="load-sharing",
                    help="one objective or two, comma-separated: " + ", ".join(OBJECTIVES))
     p.add_argument("--margin", type=number(0.0), default=0.0, metavar="UM",
-                   help="um: the min clearance over the 2D sweep must reach margin - tolerance")
+                   help="um: the min clearance over the face width must reach margin - "
+                        "tolerance (the backlash allowance of [modification] is raised to it)")
     p.add_argument("--max-fit", type=positive, default=1.0, metavar="UM",
                    help="um: largest fit deviation of the CS arcs from the exact conjugate")
     p.add_argument("--from", dest="base", default=None, metavar="T.toml",
@@ -36,6 +39,9 @@ def add_arguments(p) -> None:
                    help="random seed: the same seed gives the same template")
     p.add_argument("--jobs", type=count(1, 256), default=None, metavar="J",
                    help="parallel evaluations (default: the machine's cores)")
+    p.add_argument("--no-3d", action="store_true",
+                   help="re-check the written template without the mesh check of the built "
+                        "parts (the 2D engine over the face width only)")
     p.add_argument("--out", required=True, metavar="NEW.toml",
                    help="the template to write (design.csv and design.png beside it)")
 
@@ -88,11 +94,17 @@ class _Bar:
 
 def run(args) -> int:
     import gearcad
+    from gearcad.checks.synthesis import UNDECIDED
     from gearcad.core.errors import DesignError
 
     objectives = tuple(o.strip() for o in args.objective.split(",") if o.strip())
     if not args.out.endswith(".toml"):
         raise DesignError(f"--out {args.out!r}: the template must end in .toml")
+    if (args.size is None) != (args.ratio is None):
+        raise DesignError("--size and --ratio: give both, or neither with --from (the "
+                          "template's own gear)")
+    if args.size is None and args.base is None:
+        raise DesignError("--size and --ratio: required without --from")
     jobs = args.jobs or max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
                             else (os.cpu_count() or 1))
     with _Bar() as bar:
@@ -100,7 +112,8 @@ def run(args) -> int:
                            objective=objectives, base=args.base, margin=args.margin * 1e-3,
                            seed=args.seed, budget_evals=args.budget_evals,
                            budget_seconds=args.budget_seconds, jobs=jobs, out=args.out,
-                           name=args.name, max_fit=args.max_fit * 1e-3, on_progress=bar)
+                           name=args.name, max_fit=args.max_fit * 1e-3, on_progress=bar,
+                           recheck={"run_3d": False} if args.no_3d else None)
     print(f"{r.name}: {r.evaluations} evaluations in {r.seconds:.1f} s; {r.stopped}"
           + (" (the best design so far is written)" if r.budget_ran_out else ""))
     print("objective " + ", ".join(objectives) + f": {r.objective:.6g}")
@@ -108,10 +121,23 @@ def run(args) -> int:
         print(f"  term {k}: {v:.6g}")
     for k, v in r.slacks.items():
         print(f"  slack {k}: {v * 1e3:+.4f} um" + ("" if v >= 0 else "  (violated)"))
-    print(f"re-checked from {r.path}: {r.verdict} (min clearance {r.check.min_clearance * 1e3:.4f}"
-          f" um, tolerance {r.check.tolerance * 1e3:.4f} um); the search claimed {r.claimed}")
-    print(f"wrote {r.path}, {r.history_path}, {r.plot_path}")
-    if r.verdict != r.claimed:
+    broken = [k for k, v in r.slacks.items() if v < 0]
+    if broken:
+        print("note: no candidate of the search met every constraint; the best written breaks "
+              + ", ".join(broken) + " (a larger budget or other bounds may find one)")
+    print(f"re-checked in full from {r.path} in {r.check_seconds:.1f} s: {r.check.verdict_text}")
+    print(f"  min clearance {r.check.min_clearance * 1e3:+.4f} um, tolerance "
+          f"{r.check.tolerance * 1e3:.4f} um; the search claimed {r.claimed}")
+    if r.meshes and r.check.min_clearance < args.margin * 1e-3 - r.check.tolerance:
+        print(f"note: the margin of {args.margin:g} um is not kept over the whole face width: "
+              f"the full check finds {r.check.min_clearance * 1e3:+.3f} um (the search judged "
+              "the nominal section)")
+    print(f"wrote {r.path}, {r.history_path}, {r.plot_path}, {r.summary_path}")
+    if r.claimed == UNDECIDED:
+        print("  the search could not decide: its best candidate meets the margin in the nominal "
+              "section, but within the guard the end sections may fall either side; the full "
+              "check decided")
+    if r.verdict != r.claimed and r.claimed != UNDECIDED:
         print(error_line(f"design: the full check says {r.verdict}, the search claimed "
                          f"{r.claimed}"), file=sys.stderr)
         return 3

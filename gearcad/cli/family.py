@@ -42,6 +42,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="run every member again, even those whose outputs are up to date")
     p.add_argument("--timeout", type=positive, default=900.0, metavar="S",
                    help="seconds per member before it is stopped and tagged TIMEOUT")
+    p.add_argument("--synthesize", action="store_true",
+                   help="synthesise each member's tooth first (gearcad design with the "
+                        "family's [synthesis] settings), as [family] synthesize = true does")
     add_pipeline_arguments(p, angles_default=None)
 
 def run(args) -> int:

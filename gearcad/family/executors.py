@@ -97,6 +97,25 @@ def member_command(toml_path: Path, out_root: Path, options: dict) -> list[str]:
     return cmd
 
 
+#: where a member's synthesis is written in its run folder, and then in its member folder
+SYNTHESIS_DIR = "synthesis"
+
+
+def design_command(toml_path: Path, target: Path, name: str, synthesis: dict) -> list[str]:
+    """``gearcad design`` of one member: its own gear (size, ratio and lobes of the member
+    template), the family's ``[synthesis]`` settings, one process (the members run in
+    parallel), the template written as ``target``."""
+    cmd = [sys.executable, "-m", "gearcad", "design", "--from", str(toml_path),
+           "--name", name, "--out", str(target), "--jobs", "1",
+           "--objective", synthesis["objective"], "--margin", repr(float(synthesis["margin"])),
+           "--max-fit", repr(float(synthesis["max_fit"])), "--seed", str(synthesis["seed"]),
+           "--budget-evals", str(synthesis["budget_evals"]),
+           "--budget-seconds", repr(float(synthesis["budget_seconds"]))]
+    if synthesis.get("no_3d"):
+        cmd.append("--no-3d")
+    return cmd
+
+
 def _descendants(pid: int) -> list[int]:
     """The processes below ``pid`` (Linux /proc; elsewhere none are found)."""
     children: dict[int, list[int]] = {}
@@ -244,12 +263,43 @@ def _run_job(job: dict, root: Path, on_line, should_stop=None) -> dict:
     status_file = root / f".{job['name']}.status.json"
     status_file.unlink(missing_ok=True)
     env = dict(os.environ, GEARCAD_STATUS_FILE=str(status_file))
-    out = run_command(member_command(toml_path, root, job["options"]), job["timeout"],
+    synthesis = job["options"].get("synthesis")
+    first = None
+    timeout = job["timeout"]
+    if synthesis:
+        # the member's tooth synthesised first (into a folder of its own), then its main job
+        # on the synthesised template; the synthesis moves into the member folder after
+        made = root / f".{job['name']}.{SYNTHESIS_DIR}"
+        shutil.rmtree(made, ignore_errors=True)
+        if on_line is not None:
+            on_line("synthesis: searching the tooth ...")
+        first = run_command(design_command(toml_path, made / f"{job['name']}.toml",
+                                           job["name"], synthesis), timeout, on_line, env,
+                            should_stop)
+        written = made / f"{job['name']}.toml"
+        if first["rc"] not in (0, 3) or first["timed_out"] or first["cancelled"] \
+                or not written.is_file():
+            first["status_file"] = _status_text(status_file)
+            return first
+        toml_path = written
+        timeout = max(1.0, timeout - first["seconds"])
+    out = run_command(member_command(toml_path, root, job["options"]), timeout,
                       on_line, env, should_stop)
-    out["status_file"] = status_file.read_text(encoding="utf-8") \
-        if status_file.is_file() else None
-    status_file.unlink(missing_ok=True)
+    out["status_file"] = _status_text(status_file)
+    if first is not None:
+        out["log"] = first["log"] + out["log"]
+        out["seconds"] += first["seconds"]
+        member_dir = root / job["name"]
+        if member_dir.is_dir():
+            os.replace(made, member_dir / SYNTHESIS_DIR)
+            out["log"] = out["log"].replace(str(made), str(member_dir / SYNTHESIS_DIR))
     return out
+
+
+def _status_text(status_file: Path) -> str | None:
+    text = status_file.read_text(encoding="utf-8") if status_file.is_file() else None
+    status_file.unlink(missing_ok=True)
+    return text
 
 
 def _staged(out: dict, scratch: Path, name: str, out_root: Path) -> dict:

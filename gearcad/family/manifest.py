@@ -95,7 +95,37 @@ def member_row(member, record: dict, result: dict | None, swept_keys) -> dict[st
         "report": f"{member.name}/check/report.html"
         if result is not None and res.get("check") else "",
     })
+    syn = record.get("synthesis")
+    if syn:
+        row.update(synthesis_columns(syn, d))
     return row
+
+
+#: the units of the synthesised parameters in the manifest's column names
+_PARAM_UNITS = {"delta_L_deg": "deg", "kappa": ""}
+
+
+def synthesis_columns(syn: dict, design) -> dict[str, Any]:
+    """The manifest columns of a member's synthesis: the objective and its account, and every
+    synthesised tooth parameter (lengths mm, delta_L degrees); ``w0_mm`` follows the
+    synthesised WG factor."""
+    out: dict[str, Any] = {
+        "synthesis_objective": ",".join(syn.get("objectives") or []),
+        "synthesis_objective_value": clean_number(syn.get("objective")),
+        "synthesis_evaluations": syn.get("evaluations"),
+        "synthesis_search_s": clean_number(round(syn.get("search_seconds") or 0.0, 1)),
+        "synthesis_claimed": syn.get("claimed", ""),
+        "synthesis_budget_ran_out": bool(syn.get("budget_ran_out")),
+    }
+    params = dict(syn.get("parameters") or {})
+    params.update(syn.get("derived") or {})
+    for k, v in params.items():
+        unit = _PARAM_UNITS.get(k, "mm")
+        name = k[:-4] if k.endswith("_deg") else k
+        out[f"tooth_{name}_{unit}" if unit else f"wg_{name}"] = clean_number(v)
+    if design is not None and params.get("kappa") is not None:
+        out["w0_mm"] = _mm(params["kappa"] * design.module * design.lobes / 2)
+    return out
 
 
 def _csv(rows: list[dict], columns) -> str:
@@ -112,7 +142,8 @@ def write_manifest(out_root: Path, family, rows: list[dict], records: list[dict]
                    run_info: dict) -> None:
     """``manifest.csv``, ``manifest.json`` and ``summary.csv`` in ``out_root``."""
     columns = list(rows[0]) if rows else ["name"]
-    json_rows = [dict(r, warning_messages=list(rec.get("warnings") or []))
+    json_rows = [dict(r, warning_messages=list(rec.get("warnings") or []),
+                      **({"synthesis": rec["synthesis"]} if rec.get("synthesis") else {}))
                  for r, rec in zip(rows, records)]
     atomic.write_json(out_root / "manifest.json", {
         "family": family.name, "source": family.source,

@@ -15,6 +15,10 @@ A family template (TOML)::
     name = "hd25-i80"
     gear = { module = 0.3969 }
 
+    [synthesis]                           # optional: settings of synthesis per member
+    objective = "load-sharing"            #   (used with [family] synthesize = true, or
+    margin = 2.0                          #   gearcad family --synthesize)
+
 Each member is the base template deep-merged with the member's tables (a sweep's values
 included), validated like any design. A member that fails validation does not stop the
 family: it keeps its one-line error and is reported as ``INVALID_INPUT``. With
@@ -39,7 +43,11 @@ from gearcad.family.sweep import (HELPER_KEYS, NOMINAL_NOTE, apply_size_helper, 
                                   expand_sweep)
 
 TOOTH_LENGTHS = ("ha", "h", "ds", "rho_a", "rho_f", "la", "Xa", "lf", "Xf", "hl")
-FAMILY_KEYS = {"name", "base", "scale_tooth_with_module"}
+FAMILY_KEYS = {"name", "base", "scale_tooth_with_module", "synthesize"}
+#: the ``[synthesis]`` keys, their defaults and what they must be (gearcad design's options)
+SYNTHESIS_DEFAULTS = {"objective": "load-sharing", "margin": 0.0, "seed": 0,
+                      "budget_evals": 480, "budget_seconds": 150.0, "max_fit": 1.0,
+                      "no_3d": False}
 
 
 @dataclass(frozen=True)
@@ -69,6 +77,52 @@ class Family:
     members: tuple[FamilyMember, ...]
     swept_keys: tuple[str, ...] = ()
     nominal_note: str = ""
+    #: the synthesis settings (``[synthesis]`` with its defaults); ``synthesize`` whether
+    #: each member's tooth is synthesised before its main job
+    synthesis: dict = field(default_factory=lambda: dict(SYNTHESIS_DEFAULTS))
+    synthesize: bool = False
+
+
+def synthesis_settings(table) -> dict:
+    """The ``[synthesis]`` table with its defaults, each key checked (one-line errors): margin
+    and max_fit in um, the objective one name or two comma-separated / a list."""
+    from gearcad.checks.synthesis import OBJECTIVES
+
+    if table is None:
+        table = {}
+    if not isinstance(table, dict):
+        raise DesignError("synthesis: must be a table ([synthesis])")
+    bad = set(table) - set(SYNTHESIS_DEFAULTS)
+    if bad:
+        raise DesignError(f"synthesis.{sorted(bad)[0]}: unknown key (known: "
+                          + ", ".join(SYNTHESIS_DEFAULTS) + ")")
+    out = dict(SYNTHESIS_DEFAULTS, **table)
+    obj = out["objective"]
+    names = obj.split(",") if isinstance(obj, str) else obj
+    if not isinstance(names, list) or not all(isinstance(o, str) for o in names):
+        raise DesignError(f"synthesis.objective = {obj!r}: a name or a list of names")
+    names = [o.strip() for o in names if o.strip()]
+    for o in names:
+        if o not in OBJECTIVES:
+            raise DesignError(f"synthesis.objective = {o!r}: unknown (known: "
+                              + ", ".join(OBJECTIVES) + ")")
+    if not 1 <= len(names) <= 2 or len(set(names)) != len(names):
+        raise DesignError("synthesis.objective: one objective or two different ones")
+    out["objective"] = ",".join(names)
+    for key, lo, whole in (("margin", 0.0, False), ("max_fit", 0.0, False),
+                           ("budget_seconds", 0.0, False), ("budget_evals", 1, True),
+                           ("seed", 0, True)):
+        v = out[key]
+        ok = (isinstance(v, int) if whole else isinstance(v, (int, float))) \
+            and not isinstance(v, bool)
+        strict = key in ("max_fit", "budget_seconds")
+        if not ok or not (v > lo if strict else v >= lo) or v != v:
+            kind = "a whole number" if whole else "a number"
+            raise DesignError(f"synthesis.{key} = {v!r}: must be {kind} "
+                              f"{'>' if strict else '>='} {lo:g}")
+    if not isinstance(out["no_3d"], bool):
+        raise DesignError(f"synthesis.no_3d = {out['no_3d']!r}: must be true or false")
+    return out
 
 
 def _merge(base: dict, over: dict) -> dict:
@@ -134,10 +188,10 @@ def load_family(path: str | Path) -> Family:
     fam = raw.get("family")
     if not isinstance(fam, dict):
         raise DesignError(f"{p.name}: missing [family] table")
-    unknown = set(raw) - {"family", "member", "sweep"}
+    unknown = set(raw) - {"family", "member", "sweep", "synthesis"}
     if unknown:
         raise DesignError(f"{p.name}: unknown top-level key {sorted(unknown)[0]!r} "
-                          f"(a family has [family], [sweep] and [[member]])")
+                          f"(a family has [family], [sweep], [[member]] and [synthesis])")
     bad = set(fam) - FAMILY_KEYS
     if bad:
         raise DesignError(f"family.{sorted(bad)[0]}: unknown key (known: "
@@ -153,6 +207,10 @@ def load_family(path: str | Path) -> Family:
     scale = fam.get("scale_tooth_with_module", True)
     if not isinstance(scale, bool):
         raise DesignError(f"family.scale_tooth_with_module = {scale!r}: must be true or false")
+    synthesize = fam.get("synthesize", False)
+    if not isinstance(synthesize, bool):
+        raise DesignError(f"family.synthesize = {synthesize!r}: must be true or false")
+    synthesis = synthesis_settings(raw.get("synthesis"))
     specs: list[dict] = []
     swept_keys: list[str] = []
     if "sweep" in raw:
@@ -189,4 +247,5 @@ def load_family(path: str | Path) -> Family:
                                 nominal=nominal))
     return Family(name=fam["name"], source=str(p), members=tuple(out),
                   swept_keys=tuple(swept_keys),
-                  nominal_note=NOMINAL_NOTE if any(m.nominal for m in out) else "")
+                  nominal_note=NOMINAL_NOTE if any(m.nominal for m in out) else "",
+                  synthesis=synthesis, synthesize=synthesize)

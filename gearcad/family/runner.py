@@ -33,7 +33,7 @@ import tomli_w
 
 from gearcad.files import outputs as atomic
 from gearcad.core.errors import DesignError
-from gearcad.family.executors import DaskCluster, ProcessPool, code_digest
+from gearcad.family.executors import SYNTHESIS_DIR, DaskCluster, ProcessPool, code_digest
 from gearcad.family.manifest import (COMPLETED, member_row, outcome_text, plot_family,
                                      write_manifest)
 from gearcad.family.members import Family, FamilyMember, load_family, without_empty_tables
@@ -44,9 +44,14 @@ OPTION_KEYS = ("principle", "samples", "formats", "angles", "no_3d", "skip_build
                "skip_load")
 
 
-def run_options(args) -> dict:
-    """The options that shape a member's outputs (they enter the content hash)."""
-    return {k: getattr(args, k) for k in OPTION_KEYS}
+def run_options(args, fam: Family | None = None) -> dict:
+    """The options that shape a member's outputs (they enter the content hash): the main
+    job's, and the ``[synthesis]`` settings where each member's tooth is synthesised
+    (``[family] synthesize = true`` or ``--synthesize``), else None."""
+    out = {k: getattr(args, k) for k in OPTION_KEYS}
+    on = fam is not None and (fam.synthesize or bool(getattr(args, "synthesize", False)))
+    out["synthesis"] = dict(fam.synthesis) if on else None
+    return out
 
 
 def member_toml(fam: Family, member: FamilyMember) -> str:
@@ -69,6 +74,9 @@ def outputs_complete(member_dir: Path, result: dict, options: dict) -> bool:
     """Every file the member's run should have written is there, non-empty, and its JSON
     parses."""
     need = ["result.json", "analysis.json", "conjugate.png"]
+    if options.get("synthesis"):
+        need += [f"{SYNTHESIS_DIR}/synthesis.json", f"{SYNTHESIS_DIR}/{result.get('name')}.toml",
+                 f"{SYNTHESIS_DIR}/design.csv"]
     if not options["skip_check"]:
         need += ["check/report.json", "check/report.html"]
     if not options["skip_build"]:
@@ -162,6 +170,15 @@ def classify(out: dict, member_dir: Path, timeout: float) -> tuple[dict, dict | 
     return rec, result
 
 
+def synthesis_record(path: Path) -> dict:
+    """What the manifest keeps of a member's synthesis (``synthesis/synthesis.json``)."""
+    js = _read_json(path) or {}
+    keep = ("objectives", "objective", "terms", "parameters", "derived", "modification",
+            "margin_um", "evaluations", "search_seconds", "check_seconds", "stopped",
+            "budget_ran_out", "claimed", "verdict", "min_clearance_um", "slacks_um")
+    return {k: js.get(k) for k in keep}
+
+
 def _executor(args):
     if getattr(args, "scheduler", None):
         try:
@@ -222,6 +239,12 @@ def _take(args, job: dict, out: dict, out_root: Path) -> tuple[dict, dict | None
     rec, result = classify(out, stage, args.timeout)
     rec = {"name": name, "hash": job["hash"], **rec,
            "wall_time_s": round(out.get("seconds", 0.0), 2)}
+    made = stage / SYNTHESIS_DIR
+    if job["options"].get("synthesis") and (made / "synthesis.json").is_file():
+        rec["synthesis"] = synthesis_record(made / "synthesis.json")
+        # the member template in the family folder is the synthesised one (re-runnable alone)
+        atomic.write_text(out_root / f"{name}.toml",
+                          (made / f"{name}.toml").read_text(encoding="utf-8"))
     if rec["status"] in COMPLETED:
         atomic.write_json(stage / RECORD, rec)
         install_member(stage, out_root, name)
@@ -258,7 +281,7 @@ def _rows_on_disk(fam: Family, out_root: Path, records: dict, results: dict):
 
 
 def _run_members(args, fam: Family, executor, out_root: Path) -> int:
-    options = run_options(args)
+    options = run_options(args, fam)
     code = code_digest()
     members = {m.name: m for m in fam.members}
     records: dict[str, dict] = {}
