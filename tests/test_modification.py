@@ -192,7 +192,7 @@ def test_modified_flexspline_joins_rim_and_body_without_a_boolean(modified, loft
     from gearcad.solids import parts as P
     from gearcad.solids.export import export_stl
 
-    d, a, _ = modified
+    _, a, _ = modified
     dims, rim, _ = lofted
     fs = P.Flexspline(a, dims)
     assert fs.is_valid

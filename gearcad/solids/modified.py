@@ -14,6 +14,7 @@ extruded as the plain rim is.
 from __future__ import annotations
 
 import math
+from itertools import pairwise
 
 import numpy as np
 
@@ -131,12 +132,13 @@ def _spans(outlines):
     """For each span between consecutive sections and each piece: ("move", (dx, dy)) when the
     piece at the upper section is the one at the lower section translated by (dx, dy) (a
     surface of linear extrusion, a plane for a line), ("axis", None) for an arc centred on the
-    gear axis (a cone), or None when any piece is neither (the rim is lofted instead)."""
+    gear axis (a surface of revolution), or None when any piece is neither (the rim is lofted
+    instead)."""
     n = len(outlines[0])
     if any(len(o) != n for o in outlines):
         return None
     out = []
-    for lo, hi in zip(outlines[:-1], outlines[1:]):
+    for lo, hi in pairwise(outlines):
         row = []
         for a, b in zip(lo, hi):
             p, q = a.prim, b.prim
@@ -166,11 +168,6 @@ def _angle(p, c=(0.0, 0.0), sign: float = 1.0) -> float:
     return math.atan2(sign * (p[1] - c[1]), p[0] - c[0])
 
 
-def _near(a: float, ref: float) -> float:
-    """``a`` moved by whole turns to within half a turn of ``ref``."""
-    return ref + math.remainder(a - ref, 2 * math.pi)
-
-
 class RimFaces:
     """The toothed rim of a modified FS as exact faces that share their edges. Between two
     consecutive sections each piece of the outline that translates (the flank arcs and lines
@@ -185,9 +182,17 @@ class RimFaces:
 
     def __init__(self, outlines: list, zs: list, spans: list):
         from OCP.BRep import BRep_Builder, BRep_Tool
-        from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeVertex
-        from OCP.Geom import (Geom_Circle, Geom_Line, Geom_Plane, Geom_SurfaceOfLinearExtrusion,
-                              Geom_SurfaceOfRevolution)
+        from OCP.BRepBuilderAPI import (
+            BRepBuilderAPI_MakeEdge,
+            BRepBuilderAPI_MakeVertex,
+        )
+        from OCP.Geom import (
+            Geom_Circle,
+            Geom_Line,
+            Geom_Plane,
+            Geom_SurfaceOfLinearExtrusion,
+            Geom_SurfaceOfRevolution,
+        )
         from OCP.Geom2d import Geom2d_BSplineCurve, Geom2d_Line
         from OCP.gp import gp_Ax1, gp_Ax2, gp_Ax3, gp_Dir, gp_Dir2d, gp_Pnt, gp_Pnt2d
         from OCP.TopoDS import TopoDS_Face, TopoDS_Wire
