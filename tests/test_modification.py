@@ -212,11 +212,26 @@ def test_modified_flexspline_joins_rim_and_body_without_a_boolean(modified, loft
         found += hash(ex.Current()) in lateral
         ex.Next()
     assert found == len(lateral) == 2 * 160 * 10
-    band = (min(s["root_radius"] for s in rim.sections) - 1e-6,
-            max(s["tip_radius"] for s in rim.sections) + 1e-6)
+    # the band the STL export meshes finely takes the root and tip over every section: all
+    # the rim's lateral faces (root circles and concave flanks 27 um below the nominal root
+    # at the front end included) are in it
+    from gearcad.solids.build import fs_band
+    from gearcad.solids.export import tooth_faces
+
+    band = fs_band(fs, _Dims(dims))
+    assert band[0] < min(s["root_radius"] for s in rim.sections)
+    fine = set(map(hash, tooth_faces(fs.wrapped, *band)))
+    assert lateral <= fine
     mesh = trimesh.load(export_stl(fs, tmp_path / "flexspline.stl", band))
     assert mesh.is_watertight
     assert abs(mesh.volume - fs.volume_brep) / fs.volume_brep < 1e-4
+
+
+class _Dims:
+    """The part dimensions as the STL export reads them (``dims.flexspline``)."""
+
+    def __init__(self, fs_dims):
+        self.flexspline = fs_dims
 
 
 def _cap_tip_radius(shape, z: float) -> float:

@@ -131,6 +131,15 @@ _COST = {"flexspline.stl": 2.5, "circular_spline.stl": 1.7, "flexspline.step": 0
          "circular_spline.step": 0.45, "wave_generator.step": 0.45, "profiles.dxf": 0.4}
 
 
+def fs_band(fs, dims) -> tuple[float, float]:
+    """The radii between which the FS is meshed finely: its root to its tip circle, over every
+    section a modified rim is built through (the axial law moves both along the face)."""
+    lo, hi = dims.flexspline.r_root, dims.flexspline.r_tip
+    for s in getattr(getattr(fs, "rim", None), "sections", None) or ():
+        lo, hi = min(lo, s["root_radius"]), max(hi, s["tip_radius"])
+    return lo - 1e-6, hi + 1e-6
+
+
 def export_jobs(formats, parts, dims, analysis, tmp: Path, fine: float, coarse: float) -> dict:
     """{file name: a function that writes it into ``tmp``}, in the order of the formats."""
     from gearcad.solids import export as E
@@ -141,7 +150,7 @@ def export_jobs(formats, parts, dims, analysis, tmp: Path, fine: float, coarse: 
             if name in parts:
                 jobs[f"{name}.step"] = (lambda n=name: E.export_step(parts[n], tmp / f"{n}.step"))
     if "stl" in formats:
-        bands = {"flexspline": (dims.flexspline.r_root - 1e-6, dims.flexspline.r_tip + 1e-6),
+        bands = {"flexspline": fs_band(parts.get("flexspline"), dims),
                  "circular_spline": (dims.circular_spline.r_tip - 1e-6,
                                      dims.circular_spline.r_root + 1e-6),
                  "wave_generator": None}
