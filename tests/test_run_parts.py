@@ -101,3 +101,24 @@ def test_api_run_refuses_step_files_without_the_mesh_check(reference_design, ste
         gearcad.run(reference_design, tmp_path / "x", run_3d=False, progress=None,
                     cs_step=step_files / "cs_turned.step")
     assert not (tmp_path / "x").exists()
+
+
+def test_the_mesh_check_job_takes_its_analysis_once():
+    """The job reads one analysis; a second send (the main job and the check stages both
+    hand it over) must not reach the pipe: where the analysis is larger than the pipe holds,
+    the caller would wait to send it while the job waits to send its result (a member of a
+    synthesised family hung so)."""
+    from gearcad.checks.parts_job import PartsJob
+
+    class Pipe:
+        def __init__(self):
+            self.sent = []
+
+        def send(self, obj):
+            self.sent.append(obj)
+
+    pipe = Pipe()
+    job = PartsJob(process=None, conn=pipe)
+    job.send_analysis("analysis")
+    job.send_analysis("analysis again")
+    assert pipe.sent == ["analysis"]

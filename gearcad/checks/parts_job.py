@@ -171,7 +171,8 @@ class _InCaller:
         self._analysis = None
 
     def send_analysis(self, analysis):
-        self._analysis = analysis
+        if self._analysis is None:
+            self._analysis = analysis
 
     def watch(self, peer) -> None:
         pass                                       # the parts are there when it is asked
@@ -192,9 +193,14 @@ class PartsJob:
         self._process = process
         self._conn = conn
         self._peer = None
+        self._sent = False
 
     def send_analysis(self, analysis) -> None:
-        self._conn.send(analysis)
+        """Send the analysis to the job, once: the job reads one, and a second message would
+        fill the pipe while the job sends its result back (both ends then wait for ever)."""
+        if not self._sent:
+            self._sent = True
+            self._conn.send(analysis)
 
     def watch(self, peer) -> None:
         """The solids worker that hands the parts over (``peer.failed()``,

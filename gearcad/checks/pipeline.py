@@ -736,7 +736,7 @@ def evaluate(design: Design, settings: CheckSettings, analysis=None,
     """Run every stage; returns the context and the report as data (nothing written yet:
     :func:`write_report` writes it). ``contact``: the contact quantities of ``analysis``
     where they are already had. ``parts_job``: the mesh check already started
-    (:func:`start_parts_job`, its analysis not yet sent); else one is started here, before
+    (:func:`start_parts_job`; the analysis is sent to it once, here or before); else one is started here, before
     the analysis, with the parts from ``built``, ``fs_step`` and ``cs_step``."""
     t0 = time.perf_counter()
     own = parts_job is None
