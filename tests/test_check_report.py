@@ -47,7 +47,8 @@ def report(reference_design, exact_analysis, tmp_path_factory):
 def test_report_files(report):
     d = Path(report["paths"]["dir"])
     names = sorted(p.name for p in d.iterdir())
-    assert names == ["backlash.png", "contact.png", "interference_map.png", "mesh.png",
+    assert names == ["assembly.glb", "backlash.png", "contact.png", "interference_map.png",
+                     "mesh.png",
                      "mesh_animation.gif", "report.html", "report.json", "sections.png",
                      "trajectories.png"]
     data = json.loads((d / "report.json").read_text(),

@@ -77,9 +77,16 @@ def test_a_shipped_design_reads_as_the_readme_prints_it(name, cells):
     assert syn.template_of(req, _vector(req, raw))["tooth"] == raw["tooth"]
     assert row["feasible"], row
     assert objective == f"{row['objective']:.4f}"
-    nominal = gearcad.check(gearcad.analyze(d), **gearcad.api.SYNTHESIS_CHECK)
-    assert clearance == f"{nominal.min_clearance * 1e3:+.3f} µm"
-    assert nominal.meshes
+    # the nominal section as the check sweeps it (181 WG angles, the modified tooth), and its
+    # verdict against the check's tolerance
+    from gearcad.checks.axial import nominal_section_engine
+    from gearcad.checks.clearance import sweep
+    from gearcad.checks.pipeline import penetration_tolerance
+
+    a = gearcad.analyze(d)
+    nominal = float(sweep(nominal_section_engine(d, a.profile, a.cs), 181).both.min())
+    assert clearance == f"{nominal * 1e3:+.3f} µm"
+    assert nominal >= -penetration_tolerance(a, None)[0]
     assert d.parts["modification"]["axial"] == "auto"
     assert math.isfinite(row["peak_pressure"])
 
