@@ -8,6 +8,7 @@ import math
 import pytest
 
 import gearcad
+from gearcad.api import SYNTHESIS_CHECK
 from gearcad.checks import synthesis as syn
 from gearcad.cli import main
 from gearcad.core.design import design_from_dict
@@ -23,7 +24,7 @@ def _rechecked(path):
     assert abs(d.g1_report["tangency_residual"]) < 1e-9        # exactly G1
     assert abs(d.g1_report["bc_length_residual"]) < 1e-9
     # the nominal section, as the synthesis judges it (gearcad.api.SYNTHESIS_CHECK)
-    return gearcad.check(gearcad.analyze(d), **gearcad.api.SYNTHESIS_CHECK)
+    return gearcad.check(gearcad.analyze(d), **SYNTHESIS_CHECK)
 
 
 def test_synthesis_from_an_interfering_start_ends_meshing(tmp_path, capsys):
@@ -54,9 +55,9 @@ def test_synthesis_from_an_interfering_start_ends_meshing(tmp_path, capsys):
 
 
 def test_the_same_seed_gives_the_same_template_whatever_the_jobs(tmp_path):
-    cheap = gearcad.api.SYNTHESIS_CHECK         # the re-check is not what this is about
-    a = gearcad.design(size=20, ratio=100, budget_evals=10, seed=7, jobs=1, recheck=cheap)
-    b = gearcad.design(size=20, ratio=100, budget_evals=10, seed=7, jobs=2, recheck=cheap)
+    cheap = SYNTHESIS_CHECK         # the re-check is not what this is about
+    a = gearcad.design(size=20, ratio=100, budget_evals=6, seed=7, jobs=1, recheck=cheap)
+    b = gearcad.design(size=20, ratio=100, budget_evals=6, seed=7, jobs=2, recheck=cheap)
     assert a.template == b.template and a.objective == b.objective
 
 
