@@ -457,6 +457,9 @@ class DesignResult:
     check: CheckResult = field(repr=False, default=None)
     check_seconds: float = 0.0   # the re-checks after the search
     summary_path: Path | None = None     # synthesis.json
+    #: the margin over the whole face width by the full check, less the tolerance (the search
+    #: judged the nominal section)
+    margin_kept: bool = True
 
 
 #: the cheap re-check of the search's candidates: the nominal section by the 2D engine at the
@@ -523,16 +526,16 @@ def design(size: float | None = None, ratio: float | None = None, lobes: int | N
         template = syn.template_of(req, x)
         claimed = syn.claimed_verdict(row)
         try:
-            cheap = check(analyze(design_from_dict(template)), **SYNTHESIS_CHECK)
-            if cheap.verdict != claimed and fallback is not None:
+            # the candidate as written (read back from its file, as a user would), analysed
+            # once for both checks
+            written = load_design(_write_template(out_path, template, req, result)) \
+                if out_path is not None else design_from_dict(template)
+            a = analyze(written)
+            if check(a, **SYNTHESIS_CHECK).verdict != claimed and fallback is not None:
                 continue
             say(f"  full check of candidate {row.get('eval')}: the whole face width and the "
                 "built parts")
-            if out_path is not None:
-                written = load_design(_write_template(out_path, template, req, result))
-            else:
-                written = design_from_dict(template)
-            full = check(analyze(written), **(recheck or {}))
+            full = check(a, **(recheck or {}))
         except GearcadError:
             continue
         if full.meshes and claimed == "meshes":
@@ -555,7 +558,8 @@ def design(size: float | None = None, ratio: float | None = None, lobes: int | N
         evaluations=len(result.history), seconds=result.seconds, stopped=result.stopped,
         budget_ran_out=result.budget_ran_out, path=paths["toml"], history_path=paths["csv"],
         plot_path=paths["png"], check=full, check_seconds=time.perf_counter() - t_check,
-        summary_path=paths["json"])
+        summary_path=paths["json"],
+        margin_kept=bool(full.min_clearance >= req.margin - full.tolerance))
     if out_path is not None:
         from gearcad.files.outputs import write_json
 
@@ -585,9 +589,7 @@ def synthesis_summary(r: DesignResult, req, row: dict) -> dict:
             "verdict_text": r.check.verdict_text,
             "min_clearance_um": r.check.min_clearance * 1e3,
             "tolerance_um": r.check.tolerance * 1e3,
-            # the margin over the whole face width by the full check (the search judged the
-            # nominal section)
-            "margin_kept": bool(r.check.min_clearance >= req.margin - r.check.tolerance)}
+            "margin_kept": r.margin_kept}
 
 
 def _write_template(out_path: Path, template: dict, req, result) -> Path:

@@ -219,7 +219,7 @@ def base_size_ratio(base: dict) -> tuple[float, float, int]:
     if z2 - z1 != lobes or lobes < 2:
         raise DesignError(f"--from: z2 - z1 = {z2 - z1} must equal the WG lobes ({lobes}) and "
                           "be >= 2")
-    return _round(m * z1 / 2.54, 9), z1 / lobes, lobes
+    return _round(m * z1 * 10.0 / INCH, 9), z1 / lobes, lobes
 
 
 # ---------------------------------------------------------------------------------------------

@@ -128,7 +128,7 @@ def run(args) -> int:
     print(f"re-checked in full from {r.path} in {r.check_seconds:.1f} s: {r.check.verdict_text}")
     print(f"  min clearance {r.check.min_clearance * 1e3:+.4f} um, tolerance "
           f"{r.check.tolerance * 1e3:.4f} um; the search claimed {r.claimed}")
-    if r.meshes and r.check.min_clearance < args.margin * 1e-3 - r.check.tolerance:
+    if r.meshes and not r.margin_kept:
         print(f"note: the margin of {args.margin:g} um is not kept over the whole face width: "
               f"the full check finds {r.check.min_clearance * 1e3:+.3f} um (the search judged "
               "the nominal section)")

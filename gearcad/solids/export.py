@@ -130,14 +130,13 @@ def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
     flanks, from their boundary nodes only), ``ruled_faces`` (spline extrusions, if any) from
     their boundary nodes only, then the rest of the part, which reuses their edge
     discretisation."""
-    from OCP.BRep import BRep_Builder
     from OCP.BRepMesh import BRepMesh_IncrementalMesh
     from OCP.BRepTools import BRepTools
     from OCP.IMeshTools import IMeshTools_MeshAlgoType, IMeshTools_Parameters
     from OCP.Message import Message_ProgressRange
-    from OCP.TopoDS import TopoDS_Compound
 
     from gearcad.solids.imports import pool_allowed
+    from gearcad.solids.kernel import compound
 
     def params(deflection, algo, interior=True):
         p = IMeshTools_Parameters()
@@ -156,13 +155,6 @@ def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
         p.ControlSurfaceDeflection = interior
         return p
 
-    def compound(faces):
-        comp = TopoDS_Compound()
-        bld = BRep_Builder()
-        bld.MakeCompound(comp)
-        for f in faces:
-            bld.Add(comp, f)
-        return comp
 
     # Delabella triangulates the long-boundary planar caps of the toothed parts far faster
     # than Watson, but has been seen to give up on a face (the cam cap); then the whole part

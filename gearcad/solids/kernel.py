@@ -392,7 +392,7 @@ def sector_prism(faces, height: float):
     from OCP.BRepPrimAPI import BRepPrimAPI_MakePrism
     from OCP.TopAbs import TopAbs_FACE, TopAbs_SOLID
     from OCP.TopExp import TopExp_Explorer
-    from OCP.TopoDS import TopoDS_Shell, TopoDS_Solid
+    from OCP.TopoDS import TopoDS_Shell
     from OCP.TopExp import TopExp
 
     comp = TopoDS_Compound()
@@ -422,8 +422,27 @@ def sector_prism(faces, height: float):
         sx.Next()
     if n_solids != len(faces):
         raise BuildError(f"the sector extrusion made {n_solids} solids from {len(faces)} faces")
+    return _solid_of_shell(shell)
+
+
+def closed_solid(faces):
+    """One solid bounded by ``faces``, which share their edges and close (no sewing)."""
+    from OCP.TopoDS import TopoDS_Shell
+
+    shell = TopoDS_Shell()
+    bld = BRep_Builder()
+    bld.MakeShell(shell)
+    for f in faces:
+        bld.Add(shell, f)
+    return _solid_of_shell(shell)
+
+
+def _solid_of_shell(shell):
+    from OCP.TopoDS import TopoDS_Solid
+
     shell.Closed(True)
     solid = TopoDS_Solid()
+    bld = BRep_Builder()
     bld.MakeSolid(solid)
     bld.Add(solid, shell)
     return solid

@@ -454,20 +454,6 @@ def _faces_axis(face) -> bool:
     return d < 0
 
 
-def _solid(faces):
-    from OCP.BRep import BRep_Builder
-    from OCP.TopoDS import TopoDS_Shell, TopoDS_Solid
-
-    B = BRep_Builder()
-    shell = TopoDS_Shell()
-    B.MakeShell(shell)
-    for f in faces:
-        B.Add(shell, f)
-    shell.Closed(True)
-    solid = TopoDS_Solid()
-    B.MakeSolid(solid)
-    B.Add(solid, shell)
-    return solid
 
 
 def analytic_rim(outlines: list, zs: list, r_bore: float, r_wall: float | None = None):
@@ -488,7 +474,9 @@ def analytic_rim(outlines: list, zs: list, r_bore: float, r_wall: float | None =
     bore, top = _bore_face(bottom, zs[-1] - zs[0])
     faces = (rf.lateral + rf.end_faces(0, bottom, r_bore, top=False)
              + rf.end_faces(len(zs) - 1, top, r_bore, top=True, r_clear=r_wall) + [bore])
-    return _solid(faces), rf
+    from gearcad.solids.kernel import closed_solid
+
+    return closed_solid(faces), rf
 
 
 def joined_with_body(rf: RimFaces, body, r_bore: float, r_wall: float):
@@ -533,4 +521,6 @@ def joined_with_body(rf: RimFaces, body, r_bore: float, r_wall: float):
     bore, front = _bore_face(inner, rf.zs[0] - b)
     faces = (rf.lateral + rf.end_faces(0, front, r_bore, top=False)
              + rf.end_faces(len(rf.zs) - 1, outer, r_wall, top=True) + [bore] + keep)
-    return _solid(faces)
+    from gearcad.solids.kernel import closed_solid
+
+    return closed_solid(faces)
