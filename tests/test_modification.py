@@ -152,10 +152,9 @@ def test_lofted_rim_is_made_of_exact_faces(lofted):
     assert set(kinds) == {"SurfaceOfExtrusion", "SurfaceOfRevolution", "Cylinder", "Plane"}
 
 
-@pytest.mark.xfail(strict=True, reason="3 sections x 10 pieces of 160 teeth: about 8,000 "
-                   "edges and 3,200 lateral faces, 4.8 MB of STEP with exact faces (6.3 MB "
-                   "lofted); the aim is 3 MB")
 def test_lofted_rim_step_size(lofted):
+    """3 sections x 10 pieces of 160 teeth: about 8,000 edges and 3,200 lateral faces, 4.8 MB
+    as the translator writes them, below 3 MB with each geometric record written once."""
     assert lofted[2].stat().st_size < 3e6
 
 

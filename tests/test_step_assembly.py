@@ -104,7 +104,7 @@ def test_composed_assembly_reads_back_as_the_translators(assemblies):
 def test_every_entity_is_defined_once_and_every_reference_resolves(assemblies):
     out, _, _ = assemblies
     data = (out / "assembly.step").read_bytes().split(b"\nDATA;\n", 1)[1]
-    defined = [int(n) for n in re.findall(rb"(?m)^#(\d+) = ", data)]
+    defined = [int(n) for n in re.findall(rb"(?m)^#(\d+)\s*=", data)]
     assert len(defined) == len(set(defined))
     used = {int(n) for n in re.findall(rb"#(\d+)", re.sub(rb"'(?:[^']|'')*'", b"''", data))}
     assert used <= set(defined)

@@ -214,8 +214,11 @@ def run_family(args) -> int:
 def install_member(stage: Path, out_root: Path, name: str) -> None:
     """Move the complete member folder ``stage`` to ``out_root/name``: the earlier folder is
     set aside and dropped only once the new one is in place (put back on any failure, and by
-    the next run after a kill)."""
-    with atomic.design_output(out_root, name, keep_existing=False) as folder:
+    the next run after a kill). An interrupt waits until the new folder is in place and the
+    earlier one dropped: one that came between the two would put back the earlier folder of a
+    member that had completed."""
+    with atomic.signals_held(), \
+            atomic.design_output(out_root, name, keep_existing=False) as folder:
         os.replace(stage, folder)        # onto the empty folder design_output made
 
 

@@ -36,17 +36,22 @@ ASSEMBLY_NAME = "harmonic_drive"
 # STEP
 
 
-def export_step(shape, path, pcurves: bool = False) -> Path:
+def export_step(shape, path, pcurves: bool = False, shared: bool = True) -> Path:
     """STEP AP214 with names and colours. The files carry the edges' 3D curves only: the
     p-curves (2D parameter-space curves of every edge on each of its faces, optional in STEP)
     made up two thirds of a toothed part's file, and readers rebuild them as they heal the
     shape (reading them in saves no time). ``pcurves=True`` writes them for a reader that
-    insists."""
+    insists. Each distinct geometric record is written once (:mod:`.step_compact`; ``shared=
+    False`` writes the translator's text as it is)."""
     from build123d import export_step as _export
+
+    from gearcad.solids.step_compact import compact_step
 
     with atomic_path(path) as tmp:
         if not _export(shape, str(tmp), write_pcurves=pcurves, timestamp="2000-01-01T00:00:00"):
             raise BuildError(f"{Path(path).name}: the STEP writer failed")
+        if shared:
+            Path(tmp).write_bytes(compact_step(Path(tmp).read_bytes()))
     return Path(path)
 
 

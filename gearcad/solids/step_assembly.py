@@ -29,7 +29,7 @@ class LayoutError(ValueError):
     """A part file is not in the layout this module composes from."""
 
 
-_ENTITY = re.compile(rb"(?m)^#(\d+) = ")
+_ENTITY = re.compile(rb"(?m)^#(\d+)\s*=\s*")
 
 
 def _data(text: bytes) -> tuple[bytes, bytes]:
@@ -42,7 +42,7 @@ def _data(text: bytes) -> tuple[bytes, bytes]:
 
 
 def _entity(body: bytes, n: int) -> bytes:
-    m = re.search(rb"(?m)^#%d = (.*?);\r?\n(?=#|\Z)" % n, body, re.S)
+    m = re.search(rb"(?m)^#%d\s*=\s*(.*?);\r?\n(?=#|\Z)" % n, body, re.S)
     if m is None:
         raise LayoutError(f"entity #{n} not found")
     return m.group(1)
@@ -73,7 +73,7 @@ def _part(text: bytes) -> dict:
     origin = int(m.group(1))
     if not _entity(body, origin).startswith(b"AXIS2_PLACEMENT_3D("):
         raise LayoutError("the part's representation does not start with its placement")
-    m = re.search(rb"(?m)^#\d+ = PRODUCT\('((?:[^']|'')*)'", body)
+    m = re.search(rb"(?m)^#\d+\s*=\s*PRODUCT\('((?:[^']|'')*)'", body)
     name = m.group(1) if m else b""
     return {"body": body[starts[2].start():], "count": len(ids), "pd": pd,
             "rep": rep, "origin": origin, "name": name}

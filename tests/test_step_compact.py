@@ -1,0 +1,155 @@
+"""Shared geometry records in the STEP files: the same shape read back, fewer records.
+
+The files written with shared records are compared with the translator's own text of the same
+solid, record by record (every topological record, with its geometry written out in full,
+is the same in both) and as read back by OCCT, build123d and gmsh."""
+
+from __future__ import annotations
+
+import re
+from collections import Counter
+from pathlib import Path
+
+import pytest
+
+from gearcad.solids.step_compact import GEOMETRY, compact_step
+
+ROOT = Path(__file__).resolve().parents[1]
+
+_RECORD = re.compile(rb"(?ms)^#(\d+)\s*=\s*(.*?);\r?\n(?=#|ENDSEC)")
+_TOKEN = re.compile(rb"'(?:[^']|'')*'|#(\d+)")
+
+
+def _records(text: bytes) -> dict[int, bytes]:
+    body = text.split(b"\nDATA;\n", 1)[1]
+    return {int(m.group(1)): m.group(2) for m in _RECORD.finditer(body)}
+
+
+def _expanded(text: bytes) -> list[bytes]:
+    """Every record that is not geometry, in file order, with each reference to a geometric
+    record replaced by that record's text written out in full (recursively) and each other
+    reference by the ordinal of its record among the non-geometric ones."""
+    rec = _records(text)
+    topo = [i for i in sorted(rec) if not rec[i].startswith(GEOMETRY)]
+    ordinal = {i: k for k, i in enumerate(topo)}
+    memo: dict[int, bytes] = {}
+
+    def full(i: int) -> bytes:
+        if i not in memo:
+            t = re.sub(rb"\s+", b"", rec[i])
+            t = re.sub(rb"(?<=[(,])-0\.(?=[,)])", b"0.", t)
+            memo[i] = _TOKEN.sub(sub, t)
+        return memo[i]
+
+    def sub(m) -> bytes:
+        if m.group(1) is None:
+            return m.group(0)
+        j = int(m.group(1))
+        return b"{" + full(j) + b"}" if rec[j].startswith(GEOMETRY) else b"@%d" % ordinal[j]
+
+    out = [re.sub(rb"\s+", b"", _TOKEN.sub(sub, rec[i])) for i in topo]
+    # the translator counts its assembly links per process: the second file's start at 3
+    return [re.sub(rb"^NEXT_ASSEMBLY_USAGE_OCCURRENCE\('\d+'", b"NAUO(", t) for t in out]
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):
+    """The reference's modified flexspline (the largest part file) and the published design's
+    circular spline and wave generator, each written with shared records and as the
+    translator writes it; with each part's volume as built."""
+    from gearcad.api import analyze
+    from gearcad.files.templates import load_design
+    from gearcad.solids import parts as P
+    from gearcad.solids.dims import part_dims
+    from gearcad.solids.export import export_step
+    from gearcad.solids.kernel import volume
+
+    out = tmp_path_factory.mktemp("shared")
+    ref = analyze(load_design(ROOT / "templates" / "hd20-i80-reference.toml"))
+    pub = analyze(load_design(ROOT / "templates" / "hd20-i80-published.toml"))
+    dims = part_dims(pub.design, pub)
+    parts = {"flexspline": P.Flexspline(ref, part_dims(ref.design, ref).flexspline),
+             **P.build_parts(pub, dims, names=("circular_spline", "wave_generator"))}
+    files = {}
+    for name, part in parts.items():
+        files[name] = (export_step(part, out / f"{name}.step"),
+                       export_step(part, out / f"{name}-plain.step", shared=False),
+                       volume(part.wrapped))
+    return files
+
+
+@pytest.mark.parametrize("name", ["flexspline", "circular_spline", "wave_generator"])
+def test_every_record_is_the_translators_with_its_geometry_written_out(written, name):
+    shared, plain, _ = written[name]
+    a, b = shared.read_bytes(), plain.read_bytes()
+    assert _expanded(a) == _expanded(b)
+    ra = _records(a)
+    assert sorted(ra) == list(range(1, len(ra) + 1))            # numbered without gaps
+    geometry = Counter(re.sub(rb"\s+", b"", t) for t in ra.values() if t.startswith(GEOMETRY))
+    assert max(geometry.values()) == 1                           # each one written once
+    kinds = Counter(t.split(b"(", 1)[0] for t in ra.values() if not t.startswith(GEOMETRY))
+    kinds_plain = Counter(t.split(b"(", 1)[0] for t in _records(b).values()
+                          if not t.startswith(GEOMETRY))
+    assert kinds == kinds_plain                                  # topology untouched
+    assert len(a) < 0.7 * len(b)
+
+
+@pytest.mark.parametrize("name", ["flexspline", "circular_spline", "wave_generator"])
+def test_readers_see_the_same_solids(written, name):
+    from build123d import import_step
+    from OCP.BRepCheck import BRepCheck_Analyzer
+
+    from gearcad.solids.kernel import volume
+
+    shared, plain, part = written[name]
+    got = [import_step(str(p)) for p in (shared, plain)]
+    for g in got:
+        assert g.is_valid and BRepCheck_Analyzer(g.wrapped).IsValid()
+    assert volume(got[0].wrapped) == volume(got[1].wrapped)
+    assert volume(got[0].wrapped) == pytest.approx(part, rel=1e-6)
+    assert len(got[0].faces()) == len(got[1].faces())
+    assert len(got[0].edges()) == len(got[1].edges())
+
+
+def test_gmsh_reads_the_shared_records(written):
+    gmsh = pytest.importorskip("gmsh")
+    shared, _, part = written["flexspline"]
+    gmsh.initialize(["-noenv"], readConfigFiles=False)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        tags = gmsh.model.occ.importShapes(str(shared))
+        gmsh.model.occ.synchronize()
+        vols = [gmsh.model.occ.getMass(d, t) for d, t in tags if d == 3]
+    finally:
+        gmsh.finalize()
+    assert len(vols) == 1 and vols[0] == pytest.approx(part, rel=1e-6)
+
+
+def test_the_modified_flexspline_file_is_below_3_mb(written):
+    shared, plain, _ = written["flexspline"]
+    assert shared.stat().st_size < 3.0e6 < plain.stat().st_size
+
+
+def test_quoted_text_keeps_its_hashes():
+    """A name with '#' in it stays as written; the records it names are renumbered."""
+    text = (b"ISO-10303-21;\nHEADER;\nENDSEC;\nDATA;\n"
+            b"#1 = PRODUCT('part #3','#2',(#4));\n"
+            b"#2 = DIRECTION('',(0.,0.,1.));\n"
+            b"#3 = DIRECTION('',(0.,0.,1.));\n"
+            b"#4 = AXIS2_PLACEMENT_3D('',#5,#2,#3);\n"
+            b"#5 = CARTESIAN_POINT('',(0.,-0.,0.));\n"
+            b"ENDSEC;\nEND-ISO-10303-21;\n")
+    out = compact_step(text)
+    rec = _records(out)
+    assert rec[1] == b"PRODUCT('part #3','#2',(#3))"
+    assert rec[3] == b"AXIS2_PLACEMENT_3D('',#4,#2,#2)"
+    assert sorted(rec) == [1, 2, 3, 4]
+
+
+def test_a_reference_to_no_record_is_refused():
+    from gearcad.solids.step_assembly import LayoutError
+
+    text = (b"ISO-10303-21;\nHEADER;\nENDSEC;\nDATA;\n#1 = VECTOR('',#9,1.);\n"
+            b"ENDSEC;\nEND-ISO-10303-21;\n")
+    with pytest.raises(LayoutError, match="#9"):
+        compact_step(text)
