@@ -218,11 +218,18 @@ def test_fs_rim_volume_against_root_annulus_plus_teeth(reference_design, exact_a
     rim = FlexsplineRim(exact_analysis, dims)
     assert rim.is_valid
 
+    def flank_x(y):
+        # the flank, its concave arc continued below D (y1 = ds) down to the root circle
+        if y >= prof.y_root:
+            return float(prof.flank_x(y))
+        return prof.Of[0] - math.sqrt(prof.tooth.rho_f ** 2 - (prof.Of[1] - y) ** 2)
+
     def theta(r):
         # flank point (x(y), y + r_m) at distance r from the gear centre
-        y = brentq(lambda y: math.hypot(float(prof.flank_x(y)), y + r_m) - r,
-                   prof.y_root - 1e-3, prof.y_tip + 1e-3)
-        return math.atan2(float(prof.flank_x(y)), y + r_m)
+        y = brentq(lambda y: math.hypot(flank_x(y), y + r_m) - r,
+                   prof.y_root - 0.05, prof.y_tip + 1e-3)
+        return math.atan2(flank_x(y), y + r_m)
+    assert dims.r_root == pytest.approx(r_m + prof.tooth.ds, abs=1e-15)
     teeth = reference_design.z1 * 2 * _polar_area(theta, dims.r_root, dims.r_tip)
     area = math.pi * (dims.r_root ** 2 - dims.r_bore ** 2) + teeth
     assert rim.volume == pytest.approx(area * dims.face_width, rel=1e-7)
@@ -277,8 +284,7 @@ def test_part_attributes(parts, reference_design, exact_analysis):
     _, s = parts
     fs, cs = s["flexspline"], s["circular_spline"]
     assert fs.pitch_radius == pytest.approx(25.4)
-    assert fs.root_radius == pytest.approx(math.hypot(exact_analysis.profile.D[0],
-                                                      exact_analysis.profile.D[1] + 24.69))
+    assert fs.root_radius == pytest.approx(24.69 + 0.415)     # r_m + ds: the rim
     assert fs.bore_radius == pytest.approx(24.69 - 0.415)
     assert cs.root_radius == exact_analysis.cs.root_radius
     assert cs.tip_radius == exact_analysis.cs.tip_radius

@@ -1,8 +1,9 @@
 """Shared geometry records in the STEP files: the same shape read back, fewer records.
 
 The files written with shared records are compared with the translator's own text of the same
-solid, record by record (every topological record, with its geometry written out in full,
-is the same in both) and as read back by OCCT, build123d and gmsh."""
+solid, record by record (walking both from their roots, every record of the translator's text
+corresponds to one of the shared file with the same text, references included; only geometric
+records are merged) and as read back by OCCT, build123d and gmsh."""
 
 from __future__ import annotations
 
@@ -25,31 +26,50 @@ def _records(text: bytes) -> dict[int, bytes]:
     return {int(m.group(1)): m.group(2) for m in _RECORD.finditer(body)}
 
 
-def _expanded(text: bytes) -> list[bytes]:
-    """Every record that is not geometry, in file order, with each reference to a geometric
-    record replaced by that record's text written out in full (recursively) and each other
-    reference by the ordinal of its record among the non-geometric ones."""
-    rec = _records(text)
-    topo = [i for i in sorted(rec) if not rec[i].startswith(GEOMETRY)]
-    ordinal = {i: k for k, i in enumerate(topo)}
-    memo: dict[int, bytes] = {}
+def _skeleton(t: bytes) -> tuple[bytes, list[int]]:
+    """A record's text with its references taken out (and its blanks, '-0.' as '0.'), and
+    the references in order."""
+    refs = []
 
-    def full(i: int) -> bytes:
-        if i not in memo:
-            t = re.sub(rb"\s+", b"", rec[i])
-            t = re.sub(rb"(?<=[(,])-0\.(?=[,)])", b"0.", t)
-            memo[i] = _TOKEN.sub(sub, t)
-        return memo[i]
-
-    def sub(m) -> bytes:
+    def take(m):
         if m.group(1) is None:
             return m.group(0)
-        j = int(m.group(1))
-        return b"{" + full(j) + b"}" if rec[j].startswith(GEOMETRY) else b"@%d" % ordinal[j]
+        refs.append(int(m.group(1)))
+        return b"#"
 
-    out = [re.sub(rb"\s+", b"", _TOKEN.sub(sub, rec[i])) for i in topo]
+    t = re.sub(rb"(?<=[(,])-0\.(?=[,)])", b"0.", re.sub(rb"\s+", b"", t))
+    t = _TOKEN.sub(take, t)
     # the translator counts its assembly links per process: the second file's start at 3
-    return [re.sub(rb"^NEXT_ASSEMBLY_USAGE_OCCURRENCE\('\d+'", b"NAUO(", t) for t in out]
+    return re.sub(rb"^NEXT_ASSEMBLY_USAGE_OCCURRENCE\('\d+'", b"NAUO(", t), refs
+
+
+def _same_structure(shared: bytes, plain: bytes) -> None:
+    """Walk both files from their records that nothing refers to, in parallel: every record
+    of the plain file corresponds to one record of the shared file with the same text, whose
+    references correspond in turn; two plain records may share one only if they are
+    geometry, and every record of the shared file is reached."""
+    a, b = _records(shared), _records(plain)
+    sa = {i: _skeleton(t) for i, t in a.items()}
+    sb = {i: _skeleton(t) for i, t in b.items()}
+    used_a = {r for _, refs in sa.values() for r in refs}
+    used_b = {r for _, refs in sb.values() for r in refs}
+    roots_a = [i for i in sorted(a) if i not in used_a]
+    roots_b = [i for i in sorted(b) if i not in used_b]
+    assert len(roots_a) == len(roots_b)
+    pair: dict[int, int] = {}
+    stack = list(zip(roots_b, roots_a))
+    while stack:
+        j, i = stack.pop()
+        if j in pair:
+            assert pair[j] == i
+            continue
+        pair[j] = i
+        (ta, ra), (tb, rb) = sa[i], sb[j]
+        assert ta == tb and len(ra) == len(rb), (ta, tb)
+        stack.extend(zip(rb, ra))
+    assert set(pair) == set(b) and set(pair.values()) == set(a)
+    merged = Counter(pair.values())
+    assert all(a[i].startswith(GEOMETRY) for i, n in merged.items() if n > 1)
 
 
 @pytest.fixture(scope="module")
@@ -79,10 +99,10 @@ def written(tmp_path_factory):
 
 
 @pytest.mark.parametrize("name", ["flexspline", "circular_spline", "wave_generator"])
-def test_every_record_is_the_translators_with_its_geometry_written_out(written, name):
+def test_every_record_is_the_translators_with_its_geometry_shared(written, name):
     shared, plain, _ = written[name]
     a, b = shared.read_bytes(), plain.read_bytes()
-    assert _expanded(a) == _expanded(b)
+    _same_structure(a, b)
     ra = _records(a)
     assert sorted(ra) == list(range(1, len(ra) + 1))            # numbered without gaps
     geometry = Counter(re.sub(rb"\s+", b"", t) for t in ra.values() if t.startswith(GEOMETRY))

@@ -48,6 +48,7 @@ from gearcad.checks.coning import coning_factors
 from gearcad.checks.polyline_distance import (_segment_pairs, block_deviation, blocks,
                                               signed_distance_blocked)
 from gearcad.core.kinematics import ExactKinematics
+from gearcad.core.rim import root_joint
 
 #: default number of axial sections: front (open end of the cup), middle and rear
 LEVELS = 3
@@ -235,7 +236,8 @@ class FSField:
         self.line = line_s1
         x, y = line_s1[:, 0], line_s1[:, 1] + design.r_m
         g = np.arctan2(x, y)
-        g_d = math.atan2(profile.D[0], profile.D[1] + design.r_m)
+        e = root_joint(profile, design.r_m)       # where the tooth meets the rim
+        g_d = math.atan2(e[0], e[1] + design.r_m)
         self.rim = np.abs(g) > g_d + 1e-9
         self.g = g[self.rim]
         self.h = np.hypot(x, y)[self.rim] - design.r_m

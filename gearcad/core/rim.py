@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gearcad.core.geometry2d import rotate, s2_to_s1
+from gearcad.core.geometry2d import Arc, rotate, s2_to_s1
 
 
 @dataclass(frozen=True)
@@ -81,7 +81,16 @@ def rim_arcs(kin, profile, phi, ahead: bool = True, pose0=None) -> RimArcs:
     dy = np.minimum(dy, -1e-15)                      # the rim is convex (always below ds)
     R = -(x * x + dy * dy) / (2 * dy)
     cy = ds - R
-    # E: the concave circle (centre Of, mirrored for the left side) meets the rim circle
+    e, t = joint_on_rim(profile, cy, R, ahead)
+    return RimArcs(radius=R, center_y=cy, joint=e, end=m, t_joint=t)
+
+
+def joint_on_rim(profile, center_y, radius, ahead: bool = True):
+    """E: where the concave circle of the flank (centre ``Of``, mirrored for the left side)
+    meets the rim circle about ``(0, center_y)`` of ``radius`` (arrays (M,)), the meeting
+    nearer D; and the concave arc's polar angle there. Returns (E (M, 2), t (M,))."""
+    cy = np.asarray(center_y, dtype=float)
+    R = np.asarray(radius, dtype=float)
     ox, oy = profile.Of
     if not ahead:
         ox = -ox
@@ -94,10 +103,28 @@ def rim_arcs(kin, profile, phi, ahead: bool = True, pose0=None) -> RimArcs:
     bx, by = a * ux, cy + a * uy
     cand = [np.stack([bx + h * -uy, by + h * ux], -1), np.stack([bx - h * -uy, by - h * ux], -1)]
     dxd = -profile.D[0] if not ahead else profile.D[0]
-    dist = [np.hypot(c_[:, 0] - dxd, c_[:, 1] - profile.D[1]) for c_ in cand]
-    e = np.where((dist[0] <= dist[1])[:, None], cand[0], cand[1])
-    t = np.arctan2(oy - e[:, 1], (ox - e[:, 0]) * (1.0 if ahead else -1.0))
-    return RimArcs(radius=R, center_y=cy, joint=e, end=m, t_joint=t)
+    dist = [np.hypot(c_[..., 0] - dxd, c_[..., 1] - profile.D[1]) for c_ in cand]
+    e = np.where((dist[0] <= dist[1])[..., None], cand[0], cand[1])
+    t = np.arctan2(oy - e[..., 1], (ox - e[..., 0]) * (1.0 if ahead else -1.0))
+    return e, t
+
+
+def root_joint(profile, r_m: float) -> tuple[float, float]:
+    """E of the undeformed FS (S1, right side): the concave arc continued beyond D meets the
+    root circle of radius ``r_m + ds`` about the gear centre ``(0, -r_m)``, which is the rim
+    of :func:`rim_arcs` at zero deformation. The solids close the tooth there."""
+    ds = profile.tooth.ds
+    e, _ = joint_on_rim(profile, np.array([-r_m]), np.array([r_m + ds]))
+    return float(e[0, 0]), float(e[0, 1])
+
+
+def flank_to_rim(profile, r_m: float) -> list:
+    """The right flank of the undeformed FS in S1 from the tip corner to E
+    (:func:`root_joint`): the profile's flank (with its tip relief chamfer, if any) with the
+    concave arc continued beyond D to the root circle."""
+    chain = profile.full_chain() if hasattr(profile, "full_chain") else profile.flank_chain()
+    last = chain[-1]
+    return chain[:-1] + [Arc(last.center, last.radius, last.start, root_joint(profile, r_m))]
 
 
 def rim_path_radius(kin, ds: float, cells: int = 4001) -> float:

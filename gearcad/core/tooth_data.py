@@ -27,6 +27,7 @@ from scipy.optimize import brentq
 
 from gearcad.core.errors import SolveError
 from gearcad.core.geometry2d import Arc, Line
+from gearcad.core.rim import flank_to_rim
 
 BALL_STEP = 0.01          # mm: ball diameters are rounded to gauge sizes of this step
 DEFAULT_ARC_TOLERANCE = 0.002   # mm: +- on arc radii and centres unless [tolerances] says
@@ -37,8 +38,9 @@ def _shift(prim, dy: float):
 
 
 def fs_right_flank(profile, r_m: float) -> list:
-    """Right flank of FS tooth 0 in the gear frame, tip A -> root D (arc, line, arc)."""
-    return [_shift(p, r_m) for p in profile.flank_chain()]
+    """Right flank of FS tooth 0 in the gear frame, tip A -> the root circle (arc, line, arc:
+    the concave arc continued beyond D to the root circle of radius r_m + ds, as built)."""
+    return [_shift(p, r_m) for p in flank_to_rim(profile, r_m)]
 
 
 def _closest(chain, p) -> tuple[float, np.ndarray, np.ndarray]:

@@ -125,7 +125,7 @@ def flexspline_dims(design: Design, profile: ToothProfile) -> FlexsplineDims:
     sec = "flexspline"
     d1 = 2 * design.r_p1
     ds = design.tooth.ds
-    r_root = float(math.hypot(profile.D[0], profile.D[1] + design.r_m))
+    r_root = design.r_m + ds              # the rim between teeth (docs/solids.md)
     r_tip = float(math.hypot(profile.A[0], profile.A[1] + design.r_m))
     r_bore = design.r_m - ds
     rim = r_root - r_bore

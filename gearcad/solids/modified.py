@@ -19,14 +19,16 @@ from itertools import pairwise
 import numpy as np
 
 from gearcad.core.geometry2d import Arc, Line
+from gearcad.core.rim import flank_to_rim
 from gearcad.solids.outline import Piece, _repeat, _rot, _shift, signed_area
 
 
 def section_tooth_pieces(profile, r_m: float) -> list[Piece]:
-    """One FS pitch of a (modified) section in the gear frame: left flank (root -> tip corner,
-    chamfer included), tip circle, right flank, root circle to the next tooth."""
-    chain = profile.full_chain() if hasattr(profile, "full_chain") else profile.flank_chain()
-    right = [_shift(p, r_m) for p in chain]
+    """One FS pitch of a (modified) section in the gear frame, less its root circle arc: left
+    flank (root circle -> tip corner, chamfer included), tip circle, right flank; each flank's
+    concave arc runs on to the section's root circle of radius ``r_m + ds`` (``ds`` of the
+    section: the radial shift moves it), as in :func:`gearcad.solids.outline.fs_tooth_pieces`."""
+    right = [_shift(p, r_m) for p in flank_to_rim(profile, r_m)]
     left = [p.mirrored().reversed() for p in reversed(right)]
     r_tip = math.hypot(*right[0].start)
     tip = Arc((0.0, 0.0), r_tip, left[-1].end, right[0].start)
@@ -82,7 +84,7 @@ def tip_radius(profile, r_m: float) -> float:
 
 
 def root_radius(profile, r_m: float) -> float:
-    return math.hypot(profile.D[0], profile.D[1] + r_m)
+    return r_m + profile.tooth.ds
 
 
 def lofted_rim(outlines: list, zs: list, r_bore: float, K):
@@ -131,7 +133,8 @@ EDGE_TOL = 1e-7           # mm: tolerance of the edges and vertices (OCCT's Prec
 def _spans(outlines):
     """For each span between consecutive sections and each piece: ("move", (dx, dy)) when the
     piece at the upper section is the one at the lower section translated by (dx, dy) (a
-    surface of linear extrusion, a plane for a line), ("axis", None) for an arc centred on the
+    surface of linear extrusion, a plane for a line; an arc's circle translates, its ends may
+    slide along it), ("axis", None) for an arc centred on the
     gear axis (a surface of revolution), or None when any piece is neither (the rim is lofted
     instead)."""
     n = len(outlines[0])
@@ -150,11 +153,14 @@ def _spans(outlines):
                     return None
                 row.append(("axis", None))
                 continue
-            t = np.subtract(q.start, p.start)
-            ok = np.hypot(*(np.subtract(q.end, p.end) - t)) < TRANSLATION_TOL
             if isinstance(p, Arc):
-                ok = ok and abs(q.radius - p.radius) < TRANSLATION_TOL and np.hypot(
-                    *(np.subtract(q.center, p.center) - t)) < TRANSLATION_TOL
+                # the circle translates; an end may slide along it (the concave arc's end on
+                # the root circle, whose radius follows the radial shift)
+                t = np.subtract(q.center, p.center)
+                ok = abs(q.radius - p.radius) < TRANSLATION_TOL
+            else:
+                t = np.subtract(q.start, p.start)
+                ok = np.hypot(*(np.subtract(q.end, p.end) - t)) < TRANSLATION_TOL
             if not ok:
                 return None
             row.append(("move", (float(t[0]), float(t[1]))))
@@ -256,6 +262,23 @@ class RimFaces:
         def line2d(u, v, du, dv):
             return Geom2d_Line(gp_Pnt2d(u, v), gp_Dir2d(du, dv))
 
+        def across(u0, u1, v1, length):
+            """p-curve of a lateral edge (length ``length``) from (u0, 0) to (u1, v1) on a
+            surface of linear extrusion: the line u = u0 where the end translates, else the
+            straight segment in (u, v), parametrised as the edge is (its chord off the
+            circle is rho du^2 / 8, below 1e-12 mm for a slide of a few nanometres)."""
+            if abs(u1 - u0) < 1e-15:
+                return line2d(u0, 0.0, 0.0, 1.0)
+            poles = Pnt2dArray(1, 2)
+            poles.SetValue(1, gp_Pnt2d(u0, 0.0))
+            poles.SetValue(2, gp_Pnt2d(u1, v1))
+            kn, mu = RealArray(1, 2), IntArray(1, 2)
+            kn.SetValue(1, 0.0)
+            kn.SetValue(2, length)
+            mu.SetValue(1, 2)
+            mu.SetValue(2, 2)
+            return Geom2d_BSplineCurve(poles, kn, mu, 1)
+
         # the second path on a surface of revolution: (rotation, height) along the line is
         # not linear in its parameter, so its p-curve is the cubic through four of its points
         # (1e-15 rad from the path on the reference)
@@ -295,14 +318,16 @@ class RimFaces:
                     Dl = float(np.linalg.norm(D))
                     Dh = D / Dl
                     if isinstance(p, Arc):
-                        # u: the circle's parameter, v: the distance along the translation
+                        # u: the circle's parameter, v: the distance along the translation;
+                        # an end that slides along the circle has its path across u
                         surf = Geom_SurfaceOfLinearExtrusion(curves[k][j],
                                                              gp_Dir(*map(float, Dh)))
                         (p1, p2), sh = rng[k][j], turn(rng[k][j][0] - rng[k + 1][j][0])
+                        q1, q2 = (u + sh for u in rng[k + 1][j])
                         pc = [(e_bot, line2d(0.0, 0.0, 1.0, 0.0)),
                               (e_top, line2d(sh, Dl, 1.0, 0.0)),
-                              (e_l, line2d(p1, 0.0, 0.0, 1.0)),
-                              (e_r, line2d(p2, 0.0, 0.0, 1.0))]
+                              (e_l, across(p1, q1, Dl, lat_len[k][j])),
+                              (e_r, across(p2, q2, Dl, lat_len[k][jn]))]
                     else:
                         # u along the line, v across it in the plane; normal T x D outward
                         T = np.array([*np.subtract(p.end, p.start), 0.0])

@@ -3,9 +3,12 @@
 Gear frame = S2 of docs/theory.md section 3 for the CS; for the *undeformed* (manufactured) FS the
 same axes, with FS tooth k the S1 tooth whose origin is moved to (0, r_m) and turned clockwise
 by ``k 2 pi / z1`` about the gear centre. In S1 the FS tip and root lines are straight; on the
-solid the tooth is closed by the **tip circle through A** and the **root circle through D**,
-both centred on the gear axis (they differ from the straight lines by ``x^2 / 2r``, about
-0.25 um at A and 2 um at D on the reference design, outside the working flank).
+solid the tooth is closed by the **tip circle through A** (it differs from the straight line by
+``x^2 / 2r``, about 0.25 um at A on the reference design, outside the working flank) and the
+rim between teeth is the **root circle of radius r_m + ds**, the rim the checks model (the
+neutral curve offset by ``ds``, :mod:`gearcad.core.rim`) as it is before the wave generator
+deforms it: the concave arc runs on beyond D to the point E where it meets that circle (D lies
+above it by ``x_D^2 / 2r``, 1.9 um on the reference design).
 
 Each outline is a list of :class:`Piece` (a primitive and whether the joint to the next piece
 must be tangent-continuous). :func:`check_outline` verifies endpoint and tangent continuity
@@ -22,6 +25,7 @@ import numpy as np
 from gearcad.core.errors import BuildError
 from gearcad.core.flank_spline import FlankSpline
 from gearcad.core.geometry2d import Arc, Line, _rot
+from gearcad.core.rim import flank_to_rim
 
 GAP_TOL = 1e-9        # mm: largest endpoint gap accepted between consecutive pieces
 ON_ARC_TOL = 1e-9     # mm: arc end points must lie on their circle
@@ -39,9 +43,10 @@ def _shift(prim, dy: float):
 
 
 def fs_tooth_pieces(profile, r_m: float) -> list[Piece]:
-    """FS tooth 0 in the gear frame, D' -> A' -> A -> D (left flank, tip circle, right flank),
-    followed by the root circle arc from D to the next tooth's D'. One FS pitch."""
-    right = [_shift(p, r_m) for p in profile.flank_chain()]
+    """FS tooth 0 in the gear frame, E' -> A' -> A -> E (left flank, tip circle, right flank;
+    the concave arc continued beyond D to E on the root circle, :func:`gearcad.core.rim.
+    root_joint`). One FS pitch less its root circle arc."""
+    right = [_shift(p, r_m) for p in flank_to_rim(profile, r_m)]
     left = [p.mirrored().reversed() for p in reversed(right)]
     r_tip = math.hypot(*right[0].start)
     tip = Arc((0.0, 0.0), r_tip, left[-1].end, right[0].start)
@@ -68,7 +73,7 @@ def fs_outline(profile, r_m: float, z1: int) -> list[Piece]:
 
 
 def fs_tooth_closed(profile, r_m: float) -> list[Piece]:
-    """One FS tooth closed by its root circle arc D -> D' (for the DXF)."""
+    """One FS tooth closed by its root circle arc E -> E' (for the DXF)."""
     tooth = fs_tooth_pieces(profile, r_m)
     r_root = math.hypot(*tooth[-1].prim.end)
     base = Arc((0.0, 0.0), r_root, tooth[-1].prim.end, tooth[0].prim.start)

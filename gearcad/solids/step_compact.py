@@ -7,19 +7,21 @@ records. :func:`compact_step` writes each distinct geometric record once and let
 refer to it, as STEP allows (a record may be referred to by any number of others): points,
 directions, vectors, placements, curves and surfaces whose text, after their own references are
 made shared, is the same are one record. Topology (vertices, edges, loops, faces, shells) and
-the product structure are left as they are. The records are renumbered ``#1..#N`` in their
-order in the file, without gaps, and written as ``#N=...;`` (the spaces around ``=`` are
-optional in the exchange format).
+the product structure are left as they are. The records are renumbered ``#1..#N`` without
+gaps, the ones referred to most first (shorter numbers; the protocol, context and shape
+definition stay ``#1..#3``), and written as ``#N=...;`` (the spaces around ``=`` are optional in
+the exchange format).
 
 Only equal texts are merged, so the numbers and therefore the shape read back are exactly
 the ones written (``-0.`` is read as ``0.``): the same volume, faces and validity in OCCT's
 reader, build123d and gmsh (tested). The modified flexspline of the reference goes from
-4.9 MB to 3.0 MB, every part file to about 0.6 of its size.
+5.0 MB to 3.0 MB, every part file to about 0.6 of its size.
 """
 
 from __future__ import annotations
 
 import re
+from collections import Counter
 
 from gearcad.solids.step_assembly import LayoutError, _data
 
@@ -69,12 +71,17 @@ def compact_step(text: bytes) -> bytes:
         j = first.setdefault(key, i)
         if j != i:
             same[i] = j
-    kept = [t for i, t in zip(ids, texts) if i not in same]
-    number = {i: b"#%d" % k for k, i in enumerate((i for i in ids if i not in same), 1)}
+    kept = [(i, t) for i, t in zip(ids, texts) if i not in same]
+    # the records referred to most get the shortest numbers (the first three stay first: a
+    # part file starts with its protocol, context and shape definition)
+    uses = Counter(same.get(i, i) for i in map(int, _NUMBER.findall(b"".join(texts))))
+    kept = kept[:3] + sorted(kept[3:], key=lambda r: -uses[r[0]])
+    number = {i: b"#%d" % k for k, (i, _) in enumerate(kept, 1)}
     for i, j in same.items():
         number[i] = number[j]
     if len(number) != len(ids):
         raise LayoutError("two records with one number")
+    kept = [t for _, t in kept]
 
     def renumbered(m) -> bytes:
         return m.group(0) if m.group(1) is None else number[int(m.group(1))]
