@@ -11,18 +11,23 @@ thinning, tip relief) and its own ``w0`` from the linear coning model
 relief included) and solves, at each end face, for the radial shift that brings that section's
 minimum clearance to the target; the law runs linearly from the nominal section to each end
 (two tapers meeting at the nominal section), and :func:`axial_table` checks it at more levels.
-numpy only.
+The solve evaluates the sections of one coning factor on poses computed once
+(:class:`SectionSweep`), and its secant steps only the poses that can hold the minimum at the
+new shift (:class:`PoseBounds`); every end shift is accepted by a full sweep. numpy only.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
 
-from gearcad.checks.clearance import ClearanceEngine, _fs_pieces, _take_pose, sweep
-from gearcad.core.geometry2d import s1_to_s2
+from gearcad.checks.clearance import (ClearanceEngine, _fs_pieces, _take_pose, sweep,
+                                     tooth_period, tooth_phi, wg_angles)
+from gearcad.core.geometry2d import arc_distance, s1_to_s2, segment_distance
 from gearcad.core.kinematics import make_kinematics
+from gearcad.core.rim import inside_side, rim_arcs
 from gearcad.core.modification import (UM, AxialLaw, Modification, coning_factor,
                                        modification_of, section_profile)
 
@@ -105,27 +110,195 @@ def section_clearance(design, cs, profile, factor: float, angles: int = 181) -> 
             "interfering_pairs": int((both < 0).sum())}
 
 
-def _end_shift(design, cs, mod: Modification, zeta: float, target: float, angles: int,
-               cup_length) -> tuple[float, int]:
-    """Radial shift of the end section at ``zeta`` (no axial thinning) that brings its minimum
-    clearance to ``target``: secant steps from the coning displacement, safeguarded."""
-    f = float(coning_factor(design, zeta, cup_length))
+#: two sweep positions closer than this (rad) are one pose (:class:`SectionSweep`)
+SAME_POSE = 1e-12
+#: a restricted evaluation at shift ``x`` (:func:`_end_shift`) keeps the poses that can hold
+#: the minimum there. A shift ``dx`` moves every point of the FS side by ``|dx|`` (the tooth
+#: form and the rim move along the tooth axis), so a pose's clearance moves by at most about
+#: ``|dx|``: each pose's last exact clearance ``v`` (at shift ``a``) bounds it at ``x`` within
+#: ``RESTRICT_LIPSCHITZ |x - a|``, and a pose is kept unless its lower bound lies more than
+#: ``RESTRICT_MARGIN`` (mm) above the least upper bound
+RESTRICT_LIPSCHITZ = 1.25
+RESTRICT_MARGIN = 1e-3
+#: an evaluation that would keep more than this share of the poses is a full sweep
+RESTRICT_SHARE = 0.5
+#: the sweep's poses stop their Newton steps (table start, to rounding) once a step moves less
+#: than this, rad (:meth:`gearcad.checks.clearance.ClearanceEngine.poses`)
+POSE_SETTLED = 1e-8
+#: a restricted minimum and the full sweep's at the same shift agree to this (mm)
+AGREE = 1e-12
 
-    def g(x):
-        prof = section_profile(design, mod, zeta, AxialLaw(shift_front=x / zeta if zeta > 0 else 0,
-                                                           shift_rear=-x / zeta if zeta < 0 else 0,
-                                                           zeta_front=max(zeta, 0.0),
-                                                           zeta_rear=max(-zeta, 0.0)))
-        return section_clearance(design, cs, prof, f, angles)["min_clearance"] - target
 
-    x0, g0 = 0.0, g(0.0)
-    evals = 1
-    if g0 >= -SOLVE_TOL:
-        return 0.0, evals
-    x1 = -abs(f - 1.0) * design.w0
-    g1 = g(x1)
-    evals += 1
-    for _ in range(12):
+class _KnownPoses:
+    """The kinematics :func:`gearcad.core.rim.rim_arcs` asks for the rim's mid poses, where
+    they are known already (the caller's poses at ``phi + pi/z1``)."""
+
+    def __init__(self, design, pose):
+        self.design = design
+        self._pose = pose
+
+    def pose_at_phi(self, phi):
+        return self._pose
+
+
+class SectionSweep:
+    """The sweep of :func:`section_clearance` for the sections of one coning factor (one
+    ``w0``), for any FS tooth: the poses and every quantity of the engine that depends on the
+    pose only (the CS circle centres, line normals and corners in S1, the rim's mid poses) are
+    computed once, and each tooth is evaluated on them (:meth:`right`), at every pose or at a
+    subset.
+
+    The left side at ``phi`` is the right side at ``-phi``, and the sweep's positions (every
+    tooth class at every WG angle) are symmetric about the major axis, so the two sides'
+    positions are one set of poses (:attr:`phi`; positions within ``SAME_POSE`` are one),
+    each evaluated once, right side. The minimum over them is the sweep's minimum to rounding.
+    """
+
+    def __init__(self, design, cs, factor: float, angles: int = 181, chunk: int = 16384):
+        var = replace(design, w0=design.w0 * float(factor))
+        eng = ModifiedEngine(None, cs, make_kinematics(var, "exact"))   # each call names a tooth
+        self.engine, self.design, self.factor, self.chunk = eng, design, float(factor), chunk
+        theta = wg_angles(design, angles)
+        cls = np.unique(np.arange(design.z1) % tooth_period(design))
+        red = eng.reduce(tooth_phi(design, cls, theta)).ravel()
+        s = np.sort(np.concatenate([red, eng.reduce(-red)]))
+        new = np.ones(s.size, bool)
+        new[1:] = np.diff(s) > SAME_POSE
+        self.phi = s[new]
+        self.poses = p0 = eng.poses(self.phi, POSE_SETTLED)
+        self.mid = eng.poses(p0.phi + math.pi / design.z1, POSE_SETTLED)   # the rim's mid points
+        psi, (ox, oy) = p0.psi, p0.o2
+        # the frame changes of gearcad.core.geometry2d (rotate), term by term
+        ci, si = np.cos(-psi), np.sin(-psi)
+        self._s2 = (np.cos(psi), np.sin(psi), ox, oy)
+
+        def to_s1(x, y):
+            return x * ci + y * si, -x * si + y * ci
+
+        M = psi.size
+        # the CS circles' distinct centres (the tip and root circles share the gear centre):
+        # a centre met twice gives the same candidates twice
+        uniq = np.unique(np.array([c for c, _ in eng.cs_circles], dtype=float).reshape(-1, 2),
+                         axis=0)
+        centres = [to_s1(c[0] - ox, c[1] - oy) for c in uniq]
+        self.centres = np.array(centres, dtype=float).reshape(len(centres), 2, M)
+        normals = []
+        for a, b in eng.cs_lines:
+            t = (b - a) / np.hypot(*(b - a))
+            normals.append(to_s1(-t[1] - 0.0, t[0] - 0.0))
+        self.normals = np.array(normals, dtype=float).reshape(len(normals), 2, M)
+        q = eng.cs_corners
+        self.corners = np.array(to_s1(q[:, 0:1] - ox, q[:, 1:2] - oy))        # (2, V, M)
+
+    @property
+    def size(self) -> int:
+        return self.phi.size
+
+    def right(self, profile, idx=None) -> np.ndarray:
+        """Signed clearance (mm) of the right side of ``profile`` at the poses ``idx``
+        (indices into :attr:`phi`; default all): what :meth:`ModifiedEngine.right_clearance`
+        gives at these poses."""
+        idx = np.arange(self.size) if idx is None else np.asarray(idx, dtype=np.intp)
+        out = np.empty(idx.size)
+        for lo in range(0, idx.size, self.chunk):
+            i = idx[lo:lo + self.chunk]
+            out[lo:lo + i.size] = self._right(profile, i)
+        return out
+
+    def min_clearance(self, profile) -> float:
+        return float(self.right(profile).min())
+
+    def _right(self, prof, i) -> np.ndarray:
+        eng = self.engine
+        p = _take_pose(self.poses, i)
+        rim = rim_arcs(_KnownPoses(self.design, _take_pose(self.mid, i)), prof, p.phi, True,
+                       pose0=p)
+        fs = _fs_pieces(prof, rim)
+        if getattr(prof, "relieved", False):
+            fs = _relieved_pieces(prof, fs)
+        m = i.size
+        every = np.arange(m)
+        # the engine's candidates (ClearanceEngine._candidates), every direction at once
+        xs = [e[:, 0] for e in fs.ends]
+        ys = [e[:, 1] for e in fs.ends]
+        ks = [every] * len(fs.ends)
+        cx, cy = self.centres[:, 0, i], self.centres[:, 1, i]             # (C, m)
+        nx, ny = self.normals[:, 0, i], self.normals[:, 1, i]             # (L, m)
+        for (cx0, cy0, ra, sd, ed, sg) in fs.arcs:
+            vx, vy = cx - cx0, cy - cy0
+            n = np.sqrt(vx * vx + vy * vy)
+            dx = np.concatenate([vx / n, nx])
+            dy = np.concatenate([vy / n, ny])
+            # the engine's two tests for d, and for -d (both cross products change sign)
+            ts = sg * (sd[:, 0] * dy - sd[:, 1] * dx)
+            te = sg * (dx * ed[:, 1] - dy * ed[:, 0])
+            for sign, valid in ((1.0, (ts >= 0) & (te >= 0)), (-1.0, (ts <= 0) & (te <= 0))):
+                r, k = np.nonzero(valid)
+                rr = ra[k] if np.ndim(ra) else ra
+                xc = cx0[k] if np.ndim(cx0) else cx0
+                yc = cy0[k] if np.ndim(cy0) else cy0
+                xs.append(xc + rr * (sign * dx[r, k]))
+                ys.append(yc + rr * (sign * dy[r, k]))
+                ks.append(k)
+        for (a, b) in fs.lines:
+            d = b - a
+            L2 = float(d @ d)
+            u = ((cx - a[0]) * d[0] + (cy - a[1]) * d[1]) / L2
+            r, k = np.nonzero((u > 0) & (u < 1))
+            uu = u[r, k]
+            xs.append(a[0] + uu * d[0])
+            ys.append(a[1] + uu * d[1])
+            ks.append(k)
+        x1, y1, k = np.concatenate(xs), np.concatenate(ys), np.concatenate(ks)
+        ik = i[k]
+        c, s, ox, oy = (v[ik] for v in self._s2)
+        x2 = x1 * c + y1 * s + ox
+        y2 = -x1 * s + y1 * c + oy
+        best = np.full(m, np.inf)
+        np.minimum.at(best, k, eng.sdf(np.stack([x2, y2], axis=-1)))
+        # the CS corners within the side's span (ClearanceEngine._corner_clearance)
+        qx, qy = self.corners[0][:, i], self.corners[1][:, i]               # (V, m)
+        r, k = np.nonzero((qx >= 0) & (qx <= rim.end[:, 0]))
+        x, y = qx[r, k], qy[r, k]
+        dist = np.min([segment_distance(x, y, a, b) for a, b in fs.lines], axis=0)
+        for (acx, acy, ar, sd, ed, sg) in fs.arcs:
+            take = (lambda v: v[k] if np.ndim(v) else v)  # noqa: E731
+            dist = np.minimum(dist, arc_distance(x, y, take(acx), take(acy), take(ar), sd[k],
+                                                 ed[k], sg))
+        inside = inside_side(prof, x, y, rim.joint[k, 1], rim.center_y[k], rim.radius[k])
+        dq = np.full(m, np.inf)
+        np.minimum.at(dq, k, np.where(inside, -dist, dist))
+        return np.minimum(best, dq)
+
+
+class PoseBounds:
+    """What the evaluations of one end section at earlier shifts say about its poses at a new
+    shift: each pose's last exact clearance ``v`` (mm) and the shift ``a`` it was computed at
+    (``RESTRICT_*``). :meth:`keep` marks the poses that can hold the minimum at shift ``x``:
+    every other pose's clearance there is bounded below by more than the least upper bound of
+    the minimum (plus a margin)."""
+
+    def __init__(self, x: float, clearance: np.ndarray):
+        self.full_at = x                       # the shift of the full sweep it started from
+        self.v = np.array(clearance, dtype=float)
+        self.a = np.full(self.v.size, float(x))
+
+    def keep(self, x: float) -> np.ndarray:
+        reach = RESTRICT_LIPSCHITZ * np.abs(x - self.a)
+        return self.v - reach <= np.min(self.v + reach) + RESTRICT_MARGIN
+
+    def update(self, x: float, idx: np.ndarray, clearance: np.ndarray) -> None:
+        """The exact clearances at shift ``x`` of the poses ``idx``."""
+        self.v[idx] = clearance
+        self.a[idx] = x
+
+
+def _secant(g, x0, g0, x1, g1, steps: int = 12):
+    """Secant steps on ``g`` from ``(x0, g0)``, ``(x1, g1)`` until ``|g| <= SOLVE_TOL``,
+    safeguarded (a slope that is not negative is taken as -0.5). Returns the last two points
+    and the number of evaluations."""
+    evals = 0
+    for _ in range(steps):
         if abs(g1) <= SOLVE_TOL:
             break
         slope = (g1 - g0) / (x1 - x0) if x1 != x0 else -0.5
@@ -135,19 +308,109 @@ def _end_shift(design, cs, mod: Modification, zeta: float, target: float, angles
         x1 = x1 - g1 / slope
         g1 = g(x1)
         evals += 1
+    return x0, g0, x1, g1, evals
+
+
+class _Sweeps:
+    """The :class:`SectionSweep` of a coning factor (each section of the solve asks once: an
+    end section for all its evaluations), and the number of full sweeps made."""
+
+    def __init__(self, design, cs, angles: int):
+        self.design, self.cs, self.angles = design, cs, angles
+        self.full = 0
+
+    def __call__(self, factor: float) -> SectionSweep:
+        return SectionSweep(self.design, self.cs, factor, self.angles)
+
+    def min_clearance(self, profile, factor: float) -> float:
+        self.full += 1
+        return self(factor).min_clearance(profile)
+
+
+def _end_shift(design, cs, mod: Modification, zeta: float, target: float, angles: int,
+               cup_length, sweeps: _Sweeps | None = None) -> tuple[float, int]:
+    """Radial shift of the end section at ``zeta`` (no axial thinning) that brings its minimum
+    clearance to ``target``: secant steps from the coning displacement, safeguarded.
+
+    With ``sweeps`` (the fast solve) the section's poses are computed once
+    (:class:`SectionSweep`) and the secant steps evaluate only the poses that can hold the
+    minimum at the new shift (:class:`PoseBounds`); the end shift is accepted only when a full
+    sweep at it gives the same minimum, and where it does not the steps go on with full
+    sweeps. Without, every evaluation is a full :func:`section_clearance`. The two take the
+    same steps to rounding."""
+    f = float(coning_factor(design, zeta, cup_length))
+
+    def profile(x):
+        return section_profile(design, mod, zeta, AxialLaw(shift_front=x / zeta if zeta > 0 else 0,
+                                                           shift_rear=-x / zeta if zeta < 0 else 0,
+                                                           zeta_front=max(zeta, 0.0),
+                                                           zeta_rear=max(-zeta, 0.0)))
+
+    if sweeps is None:
+        def g(x):
+            return section_clearance(design, cs, profile(x), f, angles)["min_clearance"] - target
+        full = g
+    else:
+        sw = sweeps(f)
+        known: list = []
+
+        def full(x):
+            c = sw.right(profile(x))
+            sweeps.full += 1
+            known[:] = [PoseBounds(x, c)]
+            return float(c.min()) - target
+
+        def g(x):
+            if not known:
+                return full(x)
+            keep = known[0].keep(x)
+            if keep.mean() > RESTRICT_SHARE:
+                return full(x)
+            idx = np.flatnonzero(keep)
+            c = sw.right(profile(x), idx)
+            known[0].update(x, idx, c)
+            return float(c.min()) - target
+
+    x0, g0 = 0.0, full(0.0)
+    evals = 1
+    if g0 >= -SOLVE_TOL:
+        return 0.0, evals
+    x1 = -abs(f - 1.0) * design.w0
+    g1 = g(x1)
+    evals += 1
+    x0, g0, x1, g1, n = _secant(g, x0, g0, x1, g1)
+    evals += n
+    if sweeps is not None and known[0].full_at != x1:
+        # the solution is accepted by a full sweep; where it disagrees, full sweeps from here
+        gf = full(x1)
+        if abs(gf - g1) > AGREE:
+            x0, g0, x1, gf, n = _secant(full, x0, g0, x1, gf)
+            evals += n
+        g1 = gf
     if g1 < 0:   # land on the safe side of the target
         x1 -= (-g1 + SOLVE_TOL / 2) / 0.5 if abs(g1) > SOLVE_TOL else 0.0
     return x1, evals
 
 
-def auto_law(design, cs, mod: Modification, angles: int = 181, cup_length=None) -> dict:
-    """The automatic axial law (module docstring): the law, the target and the end shifts."""
-    nominal = section_clearance(design, cs, section_profile(design, mod, 0.0, AxialLaw()),
-                                1.0, angles)
-    target = nominal["min_clearance"]
+def auto_law(design, cs, mod: Modification, angles: int = 181, cup_length=None,
+             fast: bool = True) -> dict:
+    """The automatic axial law (module docstring): the law, the target and the end shifts.
+
+    ``fast`` (the default) evaluates the sections of one coning factor on one
+    :class:`SectionSweep` and solves the end shifts with restricted evaluations verified by
+    full sweeps (:func:`_end_shift`); ``False`` makes every evaluation a full
+    :func:`section_clearance`. The two give the same law to rounding."""
+    sweeps = _Sweeps(design, cs, angles) if fast else None
+
+    def min_clearance(prof, f):
+        if sweeps is None:
+            return section_clearance(design, cs, prof, f, angles)["min_clearance"]
+        return sweeps.min_clearance(prof, f)
+
+    target = min_clearance(section_profile(design, mod, 0.0, AxialLaw()), 1.0)
     law = mod.law
-    xf, nf = _end_shift(design, cs, mod, law.zeta_front, target, angles, cup_length)
-    xr, nr = _end_shift(design, cs, mod, -law.zeta_rear, target, angles, cup_length)
+    xf, nf = _end_shift(design, cs, mod, law.zeta_front, target, angles, cup_length, sweeps)
+    xr, nr = _end_shift(design, cs, mod, -law.zeta_rear, target, angles, cup_length, sweeps)
     law = replace(law, shape="linear", shift_front=xf / law.zeta_front,
                   shift_rear=xr / law.zeta_rear, thinning_front=0.0, thinning_rear=0.0)
     # more levels: sections inside each half that fall short of the target steepen that half
@@ -158,8 +421,7 @@ def auto_law(design, cs, mod: Modification, angles: int = 181, cup_length=None) 
         for frac in INNER_LEVELS:
             zeta = frac * end
             f = float(coning_factor(design, zeta, cup_length))
-            c = section_clearance(design, cs, section_profile(design, mod, zeta, law), f,
-                                  angles)["min_clearance"]
+            c = min_clearance(section_profile(design, mod, zeta, law), f)
             evals += 1
             if target - c > worst[0]:
                 worst = (target - c, zeta)
@@ -168,6 +430,7 @@ def auto_law(design, cs, mod: Modification, angles: int = 181, cup_length=None) 
     law = replace(law, shift_front=law.shift_front - got.get("front", 0.0),
                   shift_rear=law.shift_rear - got.get("rear", 0.0))
     return {"law": law, "target": target, "evaluations": evals,
+            "full_sweeps": evals if sweeps is None else sweeps.full,
             "steepened_um_per_mm": {k: v / UM for k, v in got.items()}}
 
 

@@ -233,8 +233,9 @@ class ClearanceEngine:
         p = self.lobe_period
         return (np.asarray(phi, dtype=float) + p / 2) % p - p / 2
 
-    def _phi1(self, phi):
-        """``phi1`` of undeformed positions near the lobe (table start, Newton to rounding)."""
+    def _phi1(self, phi, settled: float | None = None):
+        """``phi1`` of undeformed positions near the lobe (table start, Newton to rounding:
+        three steps, or with ``settled`` (rad) fewer where every step so far moved less)."""
         phi = np.atleast_1d(np.asarray(phi, dtype=float))
         g = np.interp(phi, self._F, self._g)
         kin = self.kin
@@ -242,14 +243,20 @@ class ClearanceEngine:
             k = np.clip(np.searchsorted(self._g, g), 1, len(self._g) - 1)
             k = np.where(np.abs(self._g[k - 1] - g) < np.abs(self._g[k] - g), k - 1, k)
             anchor = (self._g[k], self._F[k])
-            g = g - (kin.F(g, anchor) - phi) / kin.dF(g)
+            step = (kin.F(g, anchor) - phi) / kin.dF(g)
+            g = g - step
+            if settled is not None and not (np.abs(step) >= settled).any():
+                break
         k = np.clip(np.searchsorted(self._g, g), 1, len(self._g) - 1)
         return g, (self._g[k], self._F[k])
 
-    def poses(self, phi) -> Pose:
+    def poses(self, phi, settled: float | None = None) -> Pose:
         """Exact poses at undeformed positions ``phi`` (inside one lobe): table start, then
-        Newton on the anchored Gauss-Legendre F (to rounding)."""
-        g, anchor = self._phi1(phi)
+        Newton on the anchored Gauss-Legendre F (to rounding). ``settled`` (rad): stop the
+        Newton steps once a step moves every position less than this; a step leaves an error of
+        about ``|F''| / (2 F')`` (below ``lobes^2 w0 / r_m``) times its own square, so after a
+        step below ``1e-8`` rad the positions are at rounding."""
+        g, anchor = self._phi1(phi, settled)
         return self.kin.pose(g, anchor=anchor)
 
     def rim(self, phi) -> RimArcs:
