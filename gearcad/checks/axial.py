@@ -25,9 +25,8 @@ import numpy as np
 
 from gearcad.checks.clearance import (ClearanceEngine, _fs_pieces, _take_pose, sweep,
                                      tooth_period, tooth_phi, wg_angles)
-from gearcad.core.geometry2d import arc_distance, s1_to_s2, segment_distance
 from gearcad.core.kinematics import make_kinematics
-from gearcad.core.rim import inside_side, rim_arcs
+from gearcad.core.rim import rim_arcs
 from gearcad.core.modification import (UM, AxialLaw, Modification, coning_factor,
                                        modification_of, section_profile)
 
@@ -46,24 +45,9 @@ class ModifiedEngine(ClearanceEngine):
     tip relief, the FS side carries the chamfer (tip corner -> relief start A) between the
     half tip line and the convex arc; without one it is the engine as it is."""
 
-    def right_clearance(self, pose, chunk: int = 8192) -> np.ndarray:
-        prof = self.profile
-        if not getattr(prof, "relieved", False):
-            return super().right_clearance(pose, chunk)
-        M = pose.psi.size
-        out = np.empty(M)
-        for lo in range(0, M, chunk):
-            sl = slice(lo, min(M, lo + chunk))
-            p = _take_pose(pose, sl)
-            rim = self.rim(p.phi)
-            fs = _relieved_pieces(prof, _fs_pieces(prof, rim))
-            idx, q1 = self._candidates(p, fs)
-            x2, y2 = s1_to_s2(q1[:, 0], q1[:, 1], p.psi[idx], p.o2[0][idx], p.o2[1][idx])
-            best = np.full(p.psi.size, np.inf)
-            np.minimum.at(best, idx, self.sdf(np.stack([x2, y2], axis=-1)))
-            dq = self._corner_clearance(p.to_tooth(self.cs_corners), fs, rim).min(axis=0)
-            out[sl] = np.minimum(best, dq)
-        return out
+    def side_pieces(self, profile, rim):
+        fs = _fs_pieces(profile, rim)
+        return _relieved_pieces(profile, fs) if getattr(profile, "relieved", False) else fs
 
 
 def _relieved_pieces(prof, fs):
@@ -167,28 +151,7 @@ class SectionSweep:
         self.phi = s[new]
         self.poses = p0 = eng.poses(self.phi, POSE_SETTLED)
         self.mid = eng.poses(p0.phi + math.pi / design.z1, POSE_SETTLED)   # the rim's mid points
-        psi, (ox, oy) = p0.psi, p0.o2
-        # the frame changes of gearcad.core.geometry2d (rotate), term by term
-        ci, si = np.cos(-psi), np.sin(-psi)
-        self._s2 = (np.cos(psi), np.sin(psi), ox, oy)
-
-        def to_s1(x, y):
-            return x * ci + y * si, -x * si + y * ci
-
-        M = psi.size
-        # the CS circles' distinct centres (the tip and root circles share the gear centre):
-        # a centre met twice gives the same candidates twice
-        uniq = np.unique(np.array([c for c, _ in eng.cs_circles], dtype=float).reshape(-1, 2),
-                         axis=0)
-        centres = [to_s1(c[0] - ox, c[1] - oy) for c in uniq]
-        self.centres = np.array(centres, dtype=float).reshape(len(centres), 2, M)
-        normals = []
-        for a, b in eng.cs_lines:
-            t = (b - a) / np.hypot(*(b - a))
-            normals.append(to_s1(-t[1] - 0.0, t[0] - 0.0))
-        self.normals = np.array(normals, dtype=float).reshape(len(normals), 2, M)
-        q = eng.cs_corners
-        self.corners = np.array(to_s1(q[:, 0:1] - ox, q[:, 1:2] - oy))        # (2, V, M)
+        self.frame = eng.pose_frame(p0)
 
     @property
     def size(self) -> int:
@@ -209,66 +172,10 @@ class SectionSweep:
         return float(self.right(profile).min())
 
     def _right(self, prof, i) -> np.ndarray:
-        eng = self.engine
         p = _take_pose(self.poses, i)
         rim = rim_arcs(_KnownPoses(self.design, _take_pose(self.mid, i)), prof, p.phi, True,
                        pose0=p)
-        fs = _fs_pieces(prof, rim)
-        if getattr(prof, "relieved", False):
-            fs = _relieved_pieces(prof, fs)
-        m = i.size
-        every = np.arange(m)
-        # the engine's candidates (ClearanceEngine._candidates), every direction at once
-        xs = [e[:, 0] for e in fs.ends]
-        ys = [e[:, 1] for e in fs.ends]
-        ks = [every] * len(fs.ends)
-        cx, cy = self.centres[:, 0, i], self.centres[:, 1, i]             # (C, m)
-        nx, ny = self.normals[:, 0, i], self.normals[:, 1, i]             # (L, m)
-        for (cx0, cy0, ra, sd, ed, sg) in fs.arcs:
-            vx, vy = cx - cx0, cy - cy0
-            n = np.sqrt(vx * vx + vy * vy)
-            dx = np.concatenate([vx / n, nx])
-            dy = np.concatenate([vy / n, ny])
-            # the engine's two tests for d, and for -d (both cross products change sign)
-            ts = sg * (sd[:, 0] * dy - sd[:, 1] * dx)
-            te = sg * (dx * ed[:, 1] - dy * ed[:, 0])
-            for sign, valid in ((1.0, (ts >= 0) & (te >= 0)), (-1.0, (ts <= 0) & (te <= 0))):
-                r, k = np.nonzero(valid)
-                rr = ra[k] if np.ndim(ra) else ra
-                xc = cx0[k] if np.ndim(cx0) else cx0
-                yc = cy0[k] if np.ndim(cy0) else cy0
-                xs.append(xc + rr * (sign * dx[r, k]))
-                ys.append(yc + rr * (sign * dy[r, k]))
-                ks.append(k)
-        for (a, b) in fs.lines:
-            d = b - a
-            L2 = float(d @ d)
-            u = ((cx - a[0]) * d[0] + (cy - a[1]) * d[1]) / L2
-            r, k = np.nonzero((u > 0) & (u < 1))
-            uu = u[r, k]
-            xs.append(a[0] + uu * d[0])
-            ys.append(a[1] + uu * d[1])
-            ks.append(k)
-        x1, y1, k = np.concatenate(xs), np.concatenate(ys), np.concatenate(ks)
-        ik = i[k]
-        c, s, ox, oy = (v[ik] for v in self._s2)
-        x2 = x1 * c + y1 * s + ox
-        y2 = -x1 * s + y1 * c + oy
-        best = np.full(m, np.inf)
-        np.minimum.at(best, k, eng.sdf(np.stack([x2, y2], axis=-1)))
-        # the CS corners within the side's span (ClearanceEngine._corner_clearance)
-        qx, qy = self.corners[0][:, i], self.corners[1][:, i]               # (V, m)
-        r, k = np.nonzero((qx >= 0) & (qx <= rim.end[:, 0]))
-        x, y = qx[r, k], qy[r, k]
-        dist = np.min([segment_distance(x, y, a, b) for a, b in fs.lines], axis=0)
-        for (acx, acy, ar, sd, ed, sg) in fs.arcs:
-            take = (lambda v: v[k] if np.ndim(v) else v)  # noqa: E731
-            dist = np.minimum(dist, arc_distance(x, y, take(acx), take(acy), take(ar), sd[k],
-                                                 ed[k], sg))
-        inside = inside_side(prof, x, y, rim.joint[k, 1], rim.center_y[k], rim.radius[k])
-        dq = np.full(m, np.inf)
-        np.minimum.at(dq, k, np.where(inside, -dist, dist))
-        return np.minimum(best, dq)
+        return self.engine.side_clearance(p, rim, prof, self.frame.take(i))
 
 
 class PoseBounds:

@@ -278,70 +278,100 @@ class ClearanceEngine:
         return fs_right_side(self.profile, self.rim_at(self.reduce(phi)))
 
     # ---------------------------------------------------------------------------------------
-    def _candidates(self, pose: Pose, fs: _FSPieces) -> tuple[np.ndarray, np.ndarray]:
-        """The valid FS candidate points of every pose: pose index (K,) and S1 point (K, 2)."""
+    def pose_frame(self, pose: Pose) -> "PoseFrame":
+        """What the clearance of a pose needs of the CS, whatever the FS tooth
+        (:class:`PoseFrame`)."""
         ox, oy = pose.o2
+        centres = [s2_to_s1(cc[0], cc[1], pose.psi, ox, oy) for cc, _ in self.cs_circles]
+        normals = []
+        for a, b in self.cs_lines:
+            t = (b - a) / np.hypot(*(b - a))
+            normals.append(s2_to_s1(-t[1], t[0], pose.psi, 0.0, 0.0))
+        M = pose.psi.size
+        return PoseFrame(np.array(centres, dtype=float).reshape(len(centres), 2, M),
+                         np.array(normals, dtype=float).reshape(len(normals), 2, M),
+                         pose.to_tooth(self.cs_corners), np.cos(pose.psi), np.sin(pose.psi))
+
+    def side_pieces(self, profile, rim: RimArcs) -> _FSPieces:
+        """The FS right side of ``profile`` with the rim ``rim``, as the engine's pieces."""
+        return _fs_pieces(profile, rim)
+
+    def side_clearance(self, p: Pose, rim: RimArcs, profile=None,
+                       frame: "PoseFrame | None" = None) -> np.ndarray:
+        """Signed clearance (mm) of the right side of ``profile`` (default the engine's) at
+        the poses ``p`` with their rim arcs ``rim``; ``frame``: :meth:`pose_frame` of ``p``
+        where the caller has it."""
+        prof = self.profile if profile is None else profile
+        fr = self.pose_frame(p) if frame is None else frame
+        fs = self.side_pieces(prof, rim)
+        idx, q1 = self._candidates(p, fs, fr)
+        # S1 -> S2 (gearcad.core.geometry2d.s1_to_s2, with each pose's cos and sin once)
+        c, s_ = fr.cos[idx], fr.sin[idx]
+        x2 = q1[:, 0] * c + q1[:, 1] * s_ + p.o2[0][idx]
+        y2 = -q1[:, 0] * s_ + q1[:, 1] * c + p.o2[1][idx]
+        best = np.full(p.psi.size, np.inf)
+        np.minimum.at(best, idx, self.sdf(np.stack([x2, y2], axis=-1)))
+        # CS corners against the FS side (S1)
+        dq = self._corner_clearance(fr.corners, fs, rim, prof).min(axis=0)
+        return np.minimum(best, dq)
+
+    def _candidates(self, pose: Pose, fs: _FSPieces, frame: "PoseFrame"
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """The valid FS candidate points of every pose: pose index (K,) and S1 point (K, 2)."""
         M = pose.psi.size
         every = np.arange(M)
         idx, pts = [], []
         for e in fs.ends:
             idx.append(every)
             pts.append(e)
-        # CS circle centres and CS line normals in S1, per pose
-        centres = []
-        for cc, _ in self.cs_circles:
-            centres.append(s2_to_s1(cc[0], cc[1], pose.psi, ox, oy))
-        normals = []
-        for a, b in self.cs_lines:
-            t = (b - a) / np.hypot(*(b - a))
-            normals.append(s2_to_s1(-t[1], t[0], pose.psi, 0.0, 0.0))
+        cx, cy = frame.centres[:, 0], frame.centres[:, 1]              # (C, M)
+        nx, ny = frame.normals[:, 0], frame.normals[:, 1]              # (L, M)
         for (cx0, cy0, ra, sd, ed, sg) in fs.arcs:
-            dirs = []
-            for cx, cy in centres:
-                vx, vy = cx - cx0, cy - cy0
-                n = np.sqrt(vx * vx + vy * vy)
-                dirs += [(vx / n, vy / n), (-vx / n, -vy / n)]
-            for nx, ny in normals:
-                dirs += [(nx, ny), (-nx, -ny)]
-            for vx, vy in dirs:
-                valid = ((sg * cross(sd[:, 0], sd[:, 1], vx, vy) >= 0)
-                         & (sg * cross(vx, vy, ed[:, 0], ed[:, 1]) >= 0))
-                if valid.any():
-                    v = valid
-                    rr = ra[v] if np.ndim(ra) else ra
-                    xc = cx0[v] if np.ndim(cx0) else cx0
-                    yc = cy0[v] if np.ndim(cy0) else cy0
-                    idx.append(every[v])
-                    pts.append(np.column_stack([xc + rr * vx[v], yc + rr * vy[v]]))
+            # every direction at once: towards each centre and each line normal, and the
+            # opposite ones (both cross products change sign exactly)
+            vx, vy = cx - cx0, cy - cy0
+            n = np.sqrt(vx * vx + vy * vy)
+            dx = np.concatenate([vx / n, nx])
+            dy = np.concatenate([vy / n, ny])
+            ts = sg * cross(sd[:, 0], sd[:, 1], dx, dy)
+            te = sg * cross(dx, dy, ed[:, 0], ed[:, 1])
+            for sign, valid in ((1.0, (ts >= 0) & (te >= 0)), (-1.0, (ts <= 0) & (te <= 0))):
+                r, k = np.nonzero(valid)
+                rr = ra[k] if np.ndim(ra) else ra
+                xc = cx0[k] if np.ndim(cx0) else cx0
+                yc = cy0[k] if np.ndim(cy0) else cy0
+                idx.append(k)
+                pts.append(np.column_stack([xc + rr * (sign * dx[r, k]),
+                                            yc + rr * (sign * dy[r, k])]))
         for (a, b) in fs.lines:
             d = b - a
             L2 = float(d @ d)
-            for cx, cy in centres:
-                u = ((cx - a[0]) * d[0] + (cy - a[1]) * d[1]) / L2
-                v = (u > 0) & (u < 1)
-                if v.any():
-                    idx.append(every[v])
-                    pts.append(a + u[v][:, None] * d)
+            u = ((cx - a[0]) * d[0] + (cy - a[1]) * d[1]) / L2
+            r, k = np.nonzero((u > 0) & (u < 1))
+            idx.append(k)
+            pts.append(a + u[r, k][:, None] * d)
         return np.concatenate(idx), np.concatenate(pts)
 
-    def _corner_clearance(self, q: np.ndarray, fs: _FSPieces, rim: RimArcs) -> np.ndarray:
+    def _corner_clearance(self, q: np.ndarray, fs: _FSPieces, rim: RimArcs,
+                          profile) -> np.ndarray:
         """Signed distance of CS corners to the FS right side, q (V, M, 2) in S1, for corners
         within the side's span ``0 <= x1 <= x_M`` (negative inside the material); corners
         beyond it belong to the neighbouring side (infinite here)."""
         V, M = q.shape[:2]
         qf = q.reshape(-1, 2)
         pose_i = np.tile(np.arange(M), V)
-        dist = np.min([segment_distance(qf[:, 0], qf[:, 1], a, b) for a, b in fs.lines], axis=0)
+        span = np.flatnonzero((qf[:, 0] >= 0) & (qf[:, 0] <= rim.end[pose_i, 0]))
+        x, y, pose_i = qf[span, 0], qf[span, 1], pose_i[span]
+        dist = np.min([segment_distance(x, y, a, b) for a, b in fs.lines], axis=0)
         for (cx, cy, r, sd, ed, sg) in fs.arcs:
             take = (lambda v: v[pose_i] if np.ndim(v) else v)  # noqa: E731
-            dist = np.minimum(dist, arc_distance(qf[:, 0], qf[:, 1], take(cx), take(cy), take(r),
+            dist = np.minimum(dist, arc_distance(x, y, take(cx), take(cy), take(r),
                                                  sd[pose_i], ed[pose_i], sg))
-        x, y = qf[:, 0], qf[:, 1]
-        inside = inside_side(self.profile, x, y, rim.joint[pose_i, 1], rim.center_y[pose_i],
+        inside = inside_side(profile, x, y, rim.joint[pose_i, 1], rim.center_y[pose_i],
                              rim.radius[pose_i])
-        span = (x >= 0) & (x <= rim.end[pose_i, 0])
-        out = np.where(inside, -dist, dist)
-        return np.where(span, out, np.inf).reshape(V, M)
+        out = np.full(V * M, np.inf)
+        out[span] = np.where(inside, -dist, dist)
+        return out.reshape(V, M)
 
     def right_clearance(self, pose: Pose, chunk: int = 8192) -> np.ndarray:
         """Signed clearance (mm) of the FS right side at each pose (module docstring)."""
@@ -350,16 +380,7 @@ class ClearanceEngine:
         for lo in range(0, M, chunk):
             sl = slice(lo, min(M, lo + chunk))
             p = _take_pose(pose, sl)
-            m = p.psi.size
-            rim = self.rim(p.phi)
-            fs = _fs_pieces(self.profile, rim)
-            idx, q1 = self._candidates(p, fs)
-            x2, y2 = s1_to_s2(q1[:, 0], q1[:, 1], p.psi[idx], p.o2[0][idx], p.o2[1][idx])
-            best = np.full(m, np.inf)
-            np.minimum.at(best, idx, self.sdf(np.stack([x2, y2], axis=-1)))
-            # CS corners against the FS side (S1)
-            dq = self._corner_clearance(p.to_tooth(self.cs_corners), fs, rim).min(axis=0)
-            out[sl] = np.minimum(best, dq)
+            out[sl] = self.side_clearance(p, self.rim(p.phi))
         return out
 
     def clearance(self, phi, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
@@ -441,6 +462,23 @@ class _TableKinematics:
 
     def pose_at_phi(self, phi) -> Pose:
         return self.engine.poses(phi)
+
+
+@dataclass(frozen=True)
+class PoseFrame:
+    """The pose-only quantities of the clearance (:meth:`ClearanceEngine.pose_frame`), per
+    pose: the CS circle centres (C, 2, M) and line normals (L, 2, M) in S1, the CS corners in
+    S1 (V, M, 2), and ``cos``, ``sin`` of the pose's turn ``psi`` (M,)."""
+
+    centres: np.ndarray
+    normals: np.ndarray
+    corners: np.ndarray
+    cos: np.ndarray
+    sin: np.ndarray
+
+    def take(self, i) -> "PoseFrame":
+        return PoseFrame(self.centres[:, :, i], self.normals[:, :, i], self.corners[:, i],
+                         self.cos[i], self.sin[i])
 
 
 def _take_pose(pose: Pose, i) -> Pose:

@@ -350,13 +350,12 @@ def export_dxf(analysis, path) -> Path:
         # the modified flexspline: tooth 0 of each section it is built through
         from gearcad.core.modification import section_profile
         from gearcad.solids.dims import part_dims
-        from gearcad.solids.modified import section_positions, section_tooth_closed
+        from gearcad.solids.modified import section_positions
 
         b = part_dims(d, analysis).flexspline.face_width
         for z in section_positions(mod, b):
             name = f"FS_TOOTH_Z{z:.3f}".replace(".", "_")
-            layers[name] = section_tooth_closed(section_profile(d, mod, float(mod.zeta(z))),
-                                                d.r_m)
+            layers[name] = fs_tooth_closed(section_profile(d, mod, float(mod.zeta(z))), d.r_m)
             colors[name] = 2
     for name, pieces in layers.items():
         doc.layers.add(name, color=colors[name])

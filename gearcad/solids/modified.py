@@ -1,7 +1,8 @@
 """The modified flexspline toothing as a solid (docs/theory.md, "Tooth modifications").
 
 Each axial section's outline is built from its own exact profile (radial shift, thinning, tip
-relief: :func:`gearcad.core.modification.section_profile`); the sections at the front end face,
+relief: :func:`gearcad.core.modification.section_profile`) as the plain one is
+(:func:`gearcad.solids.outline.fs_outline`); the sections at the front end face,
 at the nominal section and at the rear end face carry the same pieces in the same order. With a
 radial-shift law every flank piece only translates along its tooth's axis from section to
 section, and the rim is made of exact faces (:class:`RimFaces`: surfaces of linear extrusion,
@@ -19,31 +20,7 @@ from itertools import pairwise
 import numpy as np
 
 from gearcad.core.geometry2d import Arc, Line
-from gearcad.core.rim import flank_to_rim
-from gearcad.solids.outline import Piece, _repeat, _rot, _shift, signed_area
-
-
-def section_tooth_pieces(profile, r_m: float) -> list[Piece]:
-    """One FS pitch of a (modified) section in the gear frame, less its root circle arc: left
-    flank (root circle -> tip corner, chamfer included), tip circle, right flank; each flank's
-    concave arc runs on to the section's root circle of radius ``r_m + ds`` (``ds`` of the
-    section: the radial shift moves it), as in :func:`gearcad.solids.outline.fs_tooth_pieces`."""
-    right = [_shift(p, r_m) for p in flank_to_rim(profile, r_m)]
-    left = [p.mirrored().reversed() for p in reversed(right)]
-    r_tip = math.hypot(*right[0].start)
-    tip = Arc((0.0, 0.0), r_tip, left[-1].end, right[0].start)
-    n = len(right)
-    relieved = n == 4
-    out = []
-    for i, p in enumerate(left):          # conc', BC', conv'(, chamfer')
-        out.append(Piece(p, i < 2))
-    out.append(Piece(tip, False))
-    for i, p in enumerate(right):         # (chamfer,) conv, BC, conc
-        k = i - (1 if relieved else 0)
-        out.append(Piece(p, 0 <= k < 2))
-    pitch_angle = None
-    del pitch_angle
-    return out
+from gearcad.solids.outline import signed_area
 
 
 def section_positions(mod, face_width: float) -> list[float]:
@@ -56,22 +33,6 @@ def section_positions(mod, face_width: float) -> list[float]:
     if law.shape == "crowned":
         return [float(z) for z in np.linspace(0.0, face_width, 9)]
     return [0.0, float(mod.nominal_z), face_width]
-
-
-def section_tooth_closed(profile, r_m: float) -> list[Piece]:
-    """One tooth of a (modified) section closed by its root circle arc (for the DXF)."""
-    tooth = section_tooth_pieces(profile, r_m)
-    r_root = math.hypot(*tooth[-1].prim.end)
-    base = Arc((0.0, 0.0), r_root, tooth[-1].prim.end, tooth[0].prim.start)
-    return tooth + [Piece(base, False)]
-
-
-def section_outline(profile, r_m: float, z1: int) -> list[Piece]:
-    tooth = section_tooth_pieces(profile, r_m)
-    pitch = 2 * math.pi / z1
-    r_root = math.hypot(*tooth[-1].prim.end)
-    root = Arc((0.0, 0.0), r_root, tooth[-1].prim.end, _rot(tooth[0].prim.start, pitch))
-    return _repeat(tooth + [Piece(root, False)], pitch, z1)
 
 
 def ccw(pieces, K):
@@ -118,8 +79,7 @@ def volume_integral(outline_area, zs: list, r_bore: float) -> float:
     return vol - math.pi * r_bore ** 2 * (zs[-1] - zs[0])
 
 
-__all__ = ["lofted_rim", "section_outline", "section_positions", "section_tooth_closed",
-           "section_tooth_pieces", "tip_radius",
+__all__ = ["lofted_rim", "section_positions", "tip_radius",
            "root_radius", "volume_integral", "Line", "np"]
 
 

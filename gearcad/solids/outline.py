@@ -45,13 +45,17 @@ def _shift(prim, dy: float):
 def fs_tooth_pieces(profile, r_m: float) -> list[Piece]:
     """FS tooth 0 in the gear frame, E' -> A' -> A -> E (left flank, tip circle, right flank;
     the concave arc continued beyond D to E on the root circle, :func:`gearcad.core.rim.
-    root_joint`). One FS pitch less its root circle arc."""
+    root_joint`). One FS pitch less its root circle arc. A modified section's profile
+    (:class:`gearcad.core.modification.ModifiedProfile`) brings its tip-relief chamfer between
+    the tip circle and the convex arc, with corners at both its ends, and its own ``ds``."""
     right = [_shift(p, r_m) for p in flank_to_rim(profile, r_m)]
     left = [p.mirrored().reversed() for p in reversed(right)]
     r_tip = math.hypot(*right[0].start)
     tip = Arc((0.0, 0.0), r_tip, left[-1].end, right[0].start)
-    return [Piece(left[0], True), Piece(left[1], True), Piece(left[2], False), Piece(tip, False),
-            Piece(right[0], True), Piece(right[1], True), Piece(right[2], False)]
+    chamfer = len(right) - 3              # 1 with a tip relief: the chamfer comes first
+    return ([Piece(p, i < 2) for i, p in enumerate(left)]          # conc', BC', conv'(, ch')
+            + [Piece(tip, False)]
+            + [Piece(p, 0 <= i - chamfer < 2) for i, p in enumerate(right)])
 
 
 def fs_kink_tol(design) -> float:

@@ -145,7 +145,7 @@ def _modified_rim(part, analysis, dims, mod, check: bool):
     d, b = analysis.design, dims.face_width
     zs = MD.section_positions(mod, b)
     profiles = [section_profile(d, mod, float(mod.zeta(z))) for z in zs]
-    outlines = [MD.section_outline(p, d.r_m, d.z1) for p in profiles]
+    outlines = [fs_outline(p, d.r_m, d.z1) for p in profiles]
     part.outline_check = check_outline(outlines[0], "flexspline outline (tooth.*, "
                                        "modification.* keys)", fs_kink_tol(d))
     for o in outlines[1:]:
@@ -167,7 +167,7 @@ def _modified_rim(part, analysis, dims, mod, check: bool):
 
     def area(z):
         p = section_profile(d, mod, float(mod.zeta(z)))
-        return abs(signed_area(MD.section_outline(p, d.r_m, d.z1)))
+        return abs(signed_area(fs_outline(p, d.r_m, d.z1)))
     part.volume_sections = MD.volume_integral(area, zs, dims.r_bore)
     part.sections = [{"z_mm": float(z), "shift_um": p.shift * 1e3, "thinning_um": p.thinning * 1e3,
                       "tip_radius": MD.tip_radius(p, d.r_m),
