@@ -282,7 +282,11 @@ class ClearanceEngine:
         """What the clearance of a pose needs of the CS, whatever the FS tooth
         (:class:`PoseFrame`)."""
         ox, oy = pose.o2
-        centres = [s2_to_s1(cc[0], cc[1], pose.psi, ox, oy) for cc, _ in self.cs_circles]
+        # the distinct centres (the tip and root circles share the gear centre: a centre met
+        # twice gives the same candidates twice)
+        uniq = np.unique(np.array([cc for cc, _ in self.cs_circles], dtype=float).reshape(-1, 2),
+                         axis=0)
+        centres = [s2_to_s1(cc[0], cc[1], pose.psi, ox, oy) for cc in uniq]
         normals = []
         for a, b in self.cs_lines:
             t = (b - a) / np.hypot(*(b - a))
