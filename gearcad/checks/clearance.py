@@ -48,6 +48,8 @@ Definitions
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -60,6 +62,46 @@ from gearcad.core.kinematics import ExactKinematics, Pose
 from gearcad.core.rim import RimArcs, inside_side, rim_arcs
 
 G1_TURN = 1e-9   # rad: corners turning less than this are treated as smooth
+
+#: whether the engines share their pose-only work (:func:`plain_path` turns it off)
+_SHARING = {"on": True}
+#: the sweeps made (:func:`sweep`), by engine, tooth and positions: the coning sections, the
+#: axial table and the nominal sweep ask for the same section more than once
+_SWEEPS: "OrderedDict[tuple, tuple]" = OrderedDict()
+_SWEEPS_KEPT = 24
+
+
+def sharing() -> bool:
+    """Whether the engines share their pose-only work (the default): each pose of a set of
+    positions is solved once (positions equal to the bit are one pose), the rim of a tooth's
+    poses is made once for the whole backlash search, and a sweep already made of the same
+    tooth, kinematics, CS and angles is taken again. Every number is the one the plain path
+    gives (:func:`plain_path`): the pose, rim and clearance of a position depend on that
+    position alone."""
+    return _SHARING["on"]
+
+
+@contextmanager
+def plain_path():
+    """Within the block every engine computes each stage's poses on its own, as they come
+    (no shared poses, no sweeps taken again): the reference the shared path is checked
+    against."""
+    old = _SHARING["on"]
+    _SHARING["on"] = False
+    try:
+        yield
+    finally:
+        _SHARING["on"] = old
+
+
+def clear_shared() -> None:
+    """Forget the sweeps kept for sharing."""
+    _SWEEPS.clear()
+
+
+def _bits(x: np.ndarray) -> np.ndarray:
+    """The float64 positions as their bit patterns (equal bits: the same position)."""
+    return np.ascontiguousarray(x, dtype=float).view(np.int64)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -224,6 +266,13 @@ class ClearanceEngine:
         self._F = kin.F_sorted(self._g)
 
     # ---------------------------------------------------------------------------------------
+    def shared_key(self) -> tuple:
+        """What the engine's sweeps depend on besides its tooth and CS: the engine's kind (its
+        side pieces), the kinematics (model, tooth counts) and the table of F."""
+        kin = self.kin
+        return (type(self), type(kin), repr(getattr(kin, "model", None)), kin.z1, kin.z2,
+                repr(float(kin.r_m)), _bits(self._g).tobytes())
+
     @property
     def lobe_period(self) -> float:
         return 2 * math.pi / self.design.lobes
@@ -387,12 +436,44 @@ class ClearanceEngine:
             out[sl] = self.side_clearance(p, self.rim(p.phi))
         return out
 
+    def _right_with_rim(self, pose: Pose, rim: RimArcs, chunk: int = 8192) -> np.ndarray:
+        """:meth:`right_clearance` of poses whose rim is known already (``rim`` of
+        ``pose.phi``: the rim of a position does not change when the tooth turns about the
+        gear centre)."""
+        M = pose.psi.size
+        out = np.empty(M)
+        for lo in range(0, M, chunk):
+            sl = slice(lo, min(M, lo + chunk))
+            out[sl] = self.side_clearance(_take_pose(pose, sl), rim.take(sl))
+        return out
+
+    def _shared_poses(self, phi: np.ndarray) -> tuple[Pose, RimArcs]:
+        """The poses at ``phi`` (distinct positions, sorted by :func:`_bits`) and their rim.
+        The rim asks for the poses at the positions the poses give back (``pose.phi``, the
+        undeformed position of the solved ``phi1``): where that is ``phi`` to the bit it is
+        the pose already had, and only the others are solved."""
+        pose = self.poses(phi)
+        known, asked = _bits(phi), _bits(pose.phi)
+        j = np.minimum(np.searchsorted(known, asked), known.size - 1)
+        same = known[j] == asked
+        p0 = _take_pose(pose, j)
+        if not same.all():
+            p0 = _fill_pose(p0, ~same, self.poses(pose.phi[~same]))
+        rim = rim_arcs(_TableKinematics(self), self.profile, pose.phi, ahead=True, pose0=p0)
+        return pose, rim
+
     def clearance(self, phi, chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
-        """(right, left) signed clearance at undeformed positions ``phi`` (any shape)."""
+        """(right, left) signed clearance at undeformed positions ``phi`` (any shape). Each
+        distinct position is evaluated once (:func:`sharing`)."""
         phi = np.asarray(phi, dtype=float)
         red = self.reduce(phi).ravel()
         both = np.concatenate([red, self.reduce(-red)])
-        c = self.right_clearance(self.poses(both), chunk)
+        if sharing():
+            ub, inv = np.unique(_bits(both), return_inverse=True)
+            pose, rim = self._shared_poses(ub.view(float))
+            c = self._right_with_rim(pose, rim, chunk)[inv.ravel()]
+        else:
+            c = self.right_clearance(self.poses(both), chunk)
         n = red.size
         return c[:n].reshape(phi.shape), c[n:].reshape(phi.shape)
 
@@ -410,9 +491,18 @@ class ClearanceEngine:
         phi = np.atleast_1d(np.asarray(phi, dtype=float))
         red = self.reduce(phi)
         both = np.concatenate([red, self.reduce(-red)])
-        pose = self.poses(both)
-        c0 = self.right_clearance(pose)
-        delta = self._closing_rotation(pose, c0, iterations)
+        if sharing():
+            # each distinct position once, its rim once for the whole search
+            ub, inv = np.unique(_bits(both), return_inverse=True)
+            pose, rim = self._shared_poses(ub.view(float))
+            c0 = self._right_with_rim(pose, rim)
+            inv = inv.ravel()
+            delta = self._closing_rotation(pose, c0, iterations, rim=rim)[inv]
+            c0 = c0[inv]
+        else:
+            pose = self.poses(both)
+            c0 = self.right_clearance(pose)
+            delta = self._closing_rotation(pose, c0, iterations)
         n = red.size
         rp1 = self.design.r_p1
         return {"phi": phi, "clearance_right": c0[:n], "clearance_left": c0[n:],
@@ -420,10 +510,17 @@ class ClearanceEngine:
                 "rotation_right": delta[:n], "rotation_left": delta[n:]}
 
     def _closing_rotation(self, pose: Pose, c0: np.ndarray, iterations: int,
-                          scan: int = 24) -> np.ndarray:
+                          scan: int = 24, rim: RimArcs | None = None) -> np.ndarray:
         """The smallest rotation that closes the gap (``c(delta) = 0``): a coarse scan for the
         first sign change (towards the CS flank for a gap, away from it for an interference),
-        then the vectorised bracket refinement of the conjugate solve on that bracket."""
+        then the vectorised bracket refinement of the conjugate solve on that bracket.
+        ``rim``: the rim of ``pose.phi`` where the caller has it (the turned tooth keeps it)."""
+        if rim is None:
+            def right(p, i=None):
+                return self.right_clearance(p)
+        else:
+            def right(p, i=None):
+                return self._right_with_rim(p, rim if i is None else rim.take(i))
         half = 0.5 * self.cs.tooth_space_angle
         gap = c0 >= 0
         # a gap closes within half a pitch; an interference of depth e opens within a few e/r
@@ -434,7 +531,7 @@ class ClearanceEngine:
         found = np.zeros(c0.shape, bool)
         for k in range(1, scan + 1):
             x = sgn * reach * (k / scan) ** 2
-            fx = self.right_clearance(self.rotated_right(pose, x))
+            fx = right(self.rotated_right(pose, x))
             hit = ~found & ((fx <= 0) == gap)
             b = np.where(hit, x, b)
             fb = np.where(hit, fx, fb)
@@ -450,7 +547,7 @@ class ClearanceEngine:
         root = np.full(c0.shape, np.nan)
         if idx.size:
             def closing(x, i):
-                return self.right_clearance(self.rotated_right(_take_pose(pose, i), x))
+                return right(self.rotated_right(_take_pose(pose, i), x), i)
 
             root[idx], _ = refine_brackets(closing, a[idx], b[idx], fa[idx], fb[idx], (idx,),
                                            xtol=1e-15, maxiter=iterations)
@@ -483,6 +580,20 @@ class PoseFrame:
     def take(self, i) -> "PoseFrame":
         return PoseFrame(self.centres[:, :, i], self.normals[:, :, i], self.corners[:, i],
                          self.cos[i], self.sin[i])
+
+
+def _fill_pose(pose: Pose, mask: np.ndarray, other: Pose) -> Pose:
+    """``pose`` with the poses at ``mask`` taken from ``other`` (in order)."""
+    def put(a, b):
+        a = a.copy()
+        a[..., mask] = b
+        return a
+
+    return Pose(t=put(pose.t, other.t), phi=put(pose.phi, other.phi),
+                phi1=put(pose.phi1, other.phi1), rho=put(pose.rho, other.rho),
+                gamma=put(pose.gamma, other.gamma), mu=put(pose.mu, other.mu),
+                psi=put(pose.psi, other.psi), psi_t=put(pose.psi_t, other.psi_t),
+                o2=put(pose.o2, other.o2), o2_t=put(pose.o2_t, other.o2_t))
 
 
 def _take_pose(pose: Pose, i) -> Pose:
@@ -556,6 +667,15 @@ def sweep(engine: ClearanceEngine, angles: int = 181, teeth=None,
     place of the lobe pattern (:func:`tooth_period`) and shared within it; ``False`` computes
     every tooth (the same numbers, to rounding of the reduced positions)."""
     d = engine.design
+    key = None
+    if teeth is None and by_period and sharing() and engine.profile is not None:
+        key = (engine.shared_key(), repr(engine.profile), int(angles))
+        hit = _SWEEPS.get(key)
+        if hit is not None and hit[0] is engine.cs:
+            _SWEEPS.move_to_end(key)
+            sw = hit[1]
+            return Sweep(theta=sw.theta.copy(), teeth=sw.teeth.copy(), phi=sw.phi.copy(),
+                         right=sw.right.copy(), left=sw.left.copy())
     teeth = np.arange(d.z1) if teeth is None else np.asarray(teeth)
     theta = wg_angles(d, angles)
     phi = engine.reduce(tooth_phi(d, teeth, theta))
@@ -565,5 +685,11 @@ def sweep(engine: ClearanceEngine, angles: int = 181, teeth=None,
         right, left = right[inv.ravel()], left[inv.ravel()]
     else:
         right, left = engine.clearance(phi)
-    return Sweep(theta=theta, teeth=teeth, phi=phi, right=right, left=left)
+    out = Sweep(theta=theta, teeth=teeth, phi=phi, right=right, left=left)
+    if key is not None:
+        _SWEEPS[key] = (engine.cs, Sweep(theta=theta.copy(), teeth=teeth.copy(), phi=phi.copy(),
+                                         right=right.copy(), left=left.copy()))
+        while len(_SWEEPS) > _SWEEPS_KEPT:
+            _SWEEPS.popitem(last=False)
+    return out
 
