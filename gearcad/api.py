@@ -297,12 +297,12 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
     joins the report: :func:`load`); the check report is drawn meanwhile and moved into place only
     once the solids are complete, so a failing build leaves the same files behind as in the sequential
     order (``parallel=False``), and the files are the same either way. The mesh check of the
-    built parts runs in a forked process of its own, started with the solids worker: it loads
-    the CAD kernel while this process analyses, then builds the flexspline and the circular
-    spline (the same construction as the solids written to STEP) and checks them while this
-    process runs the 2D stages and the worker exports. The parts are built once: the solids
-    worker hands the flexspline and the circular spline it exports over to the mesh check as
-    B-rep files in a temporary folder beside ``out_dir`` (removed at the end). ``fs_step``,
+    built parts runs in a forked process of its own, started with the solids worker: it checks
+    the flexspline and the circular spline the worker builds (the solids written to STEP)
+    while this process runs the 2D stages and the worker exports. The parts are built once: the solids
+    worker tessellates the tooth faces of the flexspline and the circular spline it exports
+    and hands those meshes over to the mesh check in a temporary folder beside ``out_dir``
+    (removed at the end). ``fs_step``,
     ``cs_step``: STEP files the mesh check judges instead of the built parts (as in
     :func:`check`: checked first for being this design's parts, a one-line DesignError or
     BuildError otherwise); the solids are still built and exported from the design."""
@@ -317,7 +317,7 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
     out_dir = Path(out_dir)
     result: dict = {"name": design.name, "out": str(out_dir), "warnings": []}
     n = len(steps)
-    worker = parts_job = settings = hand = None
+    worker = parts_job = settings = hand = handover = None
     given = fs_step is not None or cs_step is not None
     if "check" in steps:
         # resolved before any work, so that a bad [check] key fails at once
@@ -332,18 +332,22 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
     if settings is not None and settings.run_3d and "build" in steps \
             and (fs_step is None or cs_step is None):
         # the solids built for the export are the ones the mesh check takes
+        from gearcad.checks.parts_job import prepare_for_check
+        from gearcad.solids.build import Handover
+
         out_dir.parent.mkdir(parents=True, exist_ok=True)
         hand = outputs.temp_dir(out_dir, "parts")
+        handover = Handover(hand, prepare_for_check(settings))
     try:
         if settings is not None:
             parts_job = start_parts_job(settings, fs_step=fs_step, cs_step=cs_step,
-                                        parallel=parallel, handover=hand)
+                                        parallel=parallel, handover=handover)
         if "build" in steps and "check" in steps and parallel:
             from gearcad.solids.worker import start_build
 
             # started now, it loads the CAD kernel while this process analyses
             worker = start_build(design, None, out_dir, tuple(formats), progress,
-                                 handover=hand)
+                                 handover=handover)
             if parts_job is not None:
                 parts_job.watch(worker)
         say(f"[1/{n}] conjugate analysis ({principle}) ...")
@@ -373,7 +377,7 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
                 from gearcad.solids.build import build_all
 
                 result["build"] = build_all(design, a, out_dir, formats=tuple(formats),
-                                            progress=progress, handover=hand)
+                                            progress=progress, handover=handover)
         if "check" in steps:
             k += 1
             say(f"[{k}/{n}] meshing checks ...")

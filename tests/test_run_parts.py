@@ -122,3 +122,44 @@ def test_the_mesh_check_job_takes_its_analysis_once():
     job.send_analysis("analysis")
     job.send_analysis("analysis again")
     assert pipe.sent == ["analysis"]
+
+
+def test_the_handed_over_meshes_give_the_check_of_the_solids(exact_analysis, tmp_path):
+    """The solids worker hands the mesh check the tessellated tooth faces (arrays, so that the
+    check's process needs no CAD kernel): read back, they are the meshes of the solids, and
+    the check of them equals the check of the solids to the bit."""
+    import numpy as np
+
+    from gearcad.checks.parts_check import check_parts, part_bands, part_mesh
+    from gearcad.checks.parts_job import _handed_over, needs_kernel, prepare_for_check
+    from gearcad.checks.settings import resolve_settings
+    from gearcad.solids.build import Handover, hand_over
+    from gearcad.solids.dims import part_dims
+    from gearcad.solids.parts import build_parts
+
+    a = exact_analysis
+    settings = resolve_settings(a.design, "exact", True, 1001, None)
+    parts = build_parts(a, part_dims(a.design, a), names=("flexspline", "circular_spline"))
+    handover = Handover(tmp_path, prepare_for_check(settings))
+    hand_over(handover, parts, a)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["circular_spline.npz",
+                                                          "flexspline.npz"]
+    got = _handed_over(handover, ("flexspline", "circular_spline"), lambda *_: None)
+    bands = part_bands(a)
+    for role, part in parts.items():
+        if role not in got:
+            continue
+        want = part_mesh(a.design, role, part, bands[role], settings.tessellation)
+        assert np.array_equal(got[role].nodes, want.nodes)
+        assert np.array_equal(got[role].triangles, want.triangles)
+        assert got[role].z_range == want.z_range and got[role].deflection == want.deflection
+    kw = dict(levels=(0.0, 1.0), angles=5)
+    meshed = check_parts(a, got["flexspline"], got["circular_spline"], **kw)
+    solid = check_parts(a, parts["flexspline"], parts["circular_spline"], **kw)
+    assert np.array_equal(meshed.right, solid.right)
+    assert np.array_equal(meshed.left, solid.left)
+    assert meshed.band == solid.band
+    # only a STEP file to read, or a B-rep handed over, needs the CAD kernel
+    assert not needs_kernel(None, None, None, handover)
+    assert needs_kernel(None, None, None, tmp_path)
+    assert needs_kernel(None, "fs.step", None, handover)

@@ -43,6 +43,19 @@ class LocalMesh:
     z_range: tuple[float, float]
     n_faces: int
 
+    def arrays(self) -> dict:
+        """The mesh as plain arrays (:meth:`from_arrays` gives it back): what the solids
+        worker hands to the mesh check in an ``.npz`` file."""
+        return {"nodes": self.nodes, "triangles": self.triangles,
+                "scalars": np.array([self.deflection, *self.z_range, self.n_faces], float)}
+
+    @classmethod
+    def from_arrays(cls, arrays) -> "LocalMesh":
+        d, z0, z1, n = (float(x) for x in arrays["scalars"])
+        return cls(nodes=np.asarray(arrays["nodes"], float),
+                   triangles=np.asarray(arrays["triangles"], np.int64), deflection=d,
+                   z_range=(z0, z1), n_faces=int(n))
+
 
 def polar(xy: np.ndarray) -> np.ndarray:
     """Polar angle from +y, clockwise (docs/theory.md conventions): ``atan2(x, y)``."""

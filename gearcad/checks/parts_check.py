@@ -22,9 +22,11 @@ section:
   they do not cross, minus the depth of the deepest vertex of one inside the other where they
   do. Positions are those of the check's teeth at its WG angles (tooth ``i`` at WG turn
   ``theta`` stands at ``phi = 2 pi i / z1 + (z2/z1) theta``, reduced to the lobe); each
-  distinct position is computed once. The values come from an indexed search
-  (:func:`_side_clearance_fast`, exact) or the full block filter (:func:`_side_clearance`,
-  the reference path).
+  distinct position is computed once. The values come from a compiled kernel
+  (:func:`_side_clearance_compiled`, numba: every vertex measured exactly against the blocks
+  of the other polyline that can hold its nearest segment), or without numba from an indexed
+  search (:func:`_side_clearance_fast`, exact); the full block filter
+  (:func:`_side_clearance`) is the reference path all are tested against.
 
 The **band**: each section polyline lies within its mesh's deflection of the part's section
 (the deformed rim polylines within that times the rim's change of curvature), so a mesh
@@ -181,21 +183,41 @@ def _drop_collinear(line: np.ndarray, tol: float = 1e-10) -> np.ndarray:
     return np.array(out)
 
 
+def part_mesh(design, role: str, shape, band: tuple[float, float],
+              deflection: float = PS.DEFLECTION) -> PS.LocalMesh:
+    """The tessellated tooth faces of one part near the +y axis (:func:`PS.local_mesh`): FS
+    tooth 0 or CS spaces -1 .. 1, within the radial ``band`` (root and tip radii of the
+    part's teeth) widened by a quarter of the tooth height. A mesh already made is taken as
+    it is."""
+    if isinstance(shape, PS.LocalMesh):
+        return shape
+    h = design.tooth.h
+    half = math.pi / design.z1 if role == "flexspline" else 1.75 * 2 * math.pi / design.z2
+    return PS.local_mesh(_shape(shape), half * 1.05, band[0] - 0.25 * h, band[1] + 0.25 * h,
+                         deflection, what=role.replace("_", " "))
+
+
+def part_bands(analysis) -> dict:
+    """The radial band (root and tip radius) of each part's teeth, mm."""
+    from gearcad.solids.dims import part_dims
+
+    dims = part_dims(analysis.design, analysis)
+    return {"flexspline": (dims.flexspline.r_root, dims.flexspline.r_tip),
+            "circular_spline": (analysis.cs.tip_radius, analysis.cs.root_radius)}
+
+
 def part_sections(design, fs_shape, cs_shape, r_fs: tuple[float, float],
                   r_cs: tuple[float, float], levels: int = LEVELS,
                   deflection: float = PS.DEFLECTION) -> PartSections:
-    """Tessellate the two solids where the teeth meet and cut them at ``levels`` sections
-    evenly spaced over the common face width, front to rear (or at the given fractions of
-    the face width from the front, a sequence). ``r_fs``, ``r_cs``: the radial
-    bands (root and tip radii) of the design's teeth."""
-    z1, z2 = design.z1, design.z2
-    h = design.tooth.h
-    half_fs = math.pi / z1
-    half_cs = 1.75 * 2 * math.pi / z2
-    fm = PS.local_mesh(fs_shape, half_fs * 1.05, r_fs[0] - 0.25 * h, r_fs[1] + 0.25 * h,
-                       deflection, what="flexspline")
-    cm = PS.local_mesh(cs_shape, half_cs * 1.05, r_cs[0] - 0.25 * h, r_cs[1] + 0.25 * h,
-                       deflection, what="circular spline")
+    """Tessellate the two solids where the teeth meet (:func:`part_mesh`; either may be a
+    mesh already made) and cut them at ``levels`` sections evenly spaced over the common face
+    width, front to rear (or at the given fractions of the face width from the front, a
+    sequence). ``r_fs``, ``r_cs``: the radial bands (root and tip radii) of the design's
+    teeth."""
+    z2 = design.z2
+    half_fs = math.pi / design.z1
+    fm = part_mesh(design, "flexspline", fs_shape, r_fs, deflection)
+    cm = part_mesh(design, "circular_spline", cs_shape, r_cs, deflection)
     lo = max(fm.z_range[0], cm.z_range[0])
     hi = min(fm.z_range[1], cm.z_range[1])
     if hi - lo < 1e-3:
@@ -490,12 +512,52 @@ def _side_clearance_fast(fld: "FSField", phi: np.ndarray, cs_line: np.ndarray,
     return right, left
 
 
+#: threads of the compiled clearance (the kernel releases the GIL)
+THREADS = 2
+
+
+def _side_clearance_compiled(fld: "FSField", phi: np.ndarray, cs_line: np.ndarray, ns,
+                             K: int = BLOCK):
+    """The clearances of :func:`_side_clearance` through the compiled kernel
+    (:func:`gearcad.core.kernels._parts_clearance`): every FS vertex and every CS vertex of
+    the tooth's sector measured exactly, each against the blocks of the other polyline that
+    can hold its nearest segment; the poses split between ``THREADS`` threads."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from gearcad.checks.polyline_distance import corner_signs
+
+    placed = np.ascontiguousarray(fld.place(phi))                   # (B, n, 2) S2
+    cs_line = np.ascontiguousarray(cs_line, dtype=float)
+    B = placed.shape[0]
+    g_cs = PS.polar(cs_line)
+    g_r = np.ascontiguousarray(PS.polar(placed[:, 0]))
+    g_l = np.ascontiguousarray(PS.polar(placed[:, -1]))
+    sign = np.ascontiguousarray(corner_signs(cs_line))
+    right, left = np.empty(B), np.empty(B)
+    cuts = np.linspace(0, B, THREADS + 1).astype(int)
+
+    def part(k):
+        ns._parts_clearance(placed, fld.axis, cs_line, sign, g_cs, g_r, g_l, K,
+                            cuts[k], cuts[k + 1], right, left)
+
+    if THREADS > 1 and B > 1:
+        with ThreadPoolExecutor(THREADS) as pool:
+            list(pool.map(part, range(THREADS)))
+    else:
+        for k in range(THREADS):
+            part(k)
+    return right, left
+
+
 def check_sections(design, profile, sec: PartSections, factors, angles: int = ANGLES,
                    teeth=None, method: str = "fast") -> tuple:
     """Clearances of every section: (right, left) arrays (sections, teeth, angles), the
-    teeth, WG angles and reduced positions. ``method``: "fast" (the indexed search,
-    :func:`_side_clearance_fast`) or "reference" (the block filter over every vertex,
-    :func:`_side_clearance`); both give the same values."""
+    teeth, WG angles and reduced positions. ``method``: "fast" (the compiled kernel,
+    :func:`_side_clearance_compiled`, where numba is installed, else the indexed search),
+    "indexed" (the indexed search, :func:`_side_clearance_fast`) or "reference" (the block
+    filter over every vertex, :func:`_side_clearance`); all give the same values."""
+    if method not in ("fast", "indexed", "reference"):
+        raise ValueError(f"method {method!r}: must be fast, indexed or reference")
     d = design
     teeth = np.arange(d.z1) if teeth is None else np.asarray(teeth)
     theta = wg_angles(d, angles)
@@ -508,10 +570,17 @@ def check_sections(design, profile, sec: PartSections, factors, angles: int = AN
     R = np.empty((len(sec.z), len(teeth), len(theta)))
     L = np.empty_like(R)
     flat = cls_phi.ravel()
+    ns = None
+    if method == "fast":
+        from gearcad.core import kernels
+
+        ns = kernels.compiled()
     for s, z in enumerate(sec.z):
         fld = FSField(d, profile, float(factors[s]), sec.fs[s])
         if method == "reference":
             r, l_ = _side_clearance(fld.place(flat), fld.axis, sec.cs[s])
+        elif ns is not None:
+            r, l_ = _side_clearance_compiled(fld, flat, sec.cs[s], ns)
         else:
             r, l_ = _side_clearance_fast(fld, flat, sec.cs[s])
         R[s] = r.reshape(cls_phi.shape)[inv]
@@ -555,13 +624,10 @@ def check_parts(analysis, fs_part, cs_part, levels: int = LEVELS, angles: int = 
     common face width; ``coning`` False takes the nominal ``w0`` in every section; ``factors``
     (front, middle, rear) replace the linear cup model."""
     t0 = time.perf_counter()
-    d, prof, cs = analysis.design, analysis.profile, analysis.cs
-    from gearcad.solids.dims import part_dims
-
-    dims = part_dims(d, analysis)
-    sec = part_sections(d, _shape(fs_part), _shape(cs_part),
-                        (dims.flexspline.r_root, dims.flexspline.r_tip),
-                        (cs.tip_radius, cs.root_radius), levels, deflection)
+    d, prof = analysis.design, analysis.profile
+    bands = part_bands(analysis)
+    sec = part_sections(d, fs_part, cs_part, bands["flexspline"], bands["circular_spline"],
+                        levels, deflection)
     t1 = time.perf_counter()
     f = section_factors(d, sec, coning, factors, cup_length)
     R, L, teeth, theta, phi = check_sections(d, prof, sec, f, angles, teeth)

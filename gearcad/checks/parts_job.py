@@ -4,16 +4,19 @@ that runs beside the 2D stages of the check.
 The job takes the flexspline and the circular spline from one of four places, per part: a
 STEP file given by the designer (read and checked by :mod:`gearcad.checks.parts_input`), a
 solid the caller already built (``built``: the API's :class:`gearcad.api.Parts`), the solids
-the main job exports, handed over by its solids worker as B-rep files in a folder
-(``handover``: :func:`gearcad.solids.build.hand_over`, waited for), or a fresh build by the
-solids layer (:func:`gearcad.solids.parts.build_parts`: the same construction, from the same
-analysis, as the B-rep written to ``flexspline.step`` and ``circular_spline.step``).
+the main job exports, handed over by its solids worker in a folder (``handover``:
+:class:`gearcad.solids.build.Handover`, waited for; the worker tessellates the tooth faces
+near +y as soon as a part is built, :func:`prepare_for_check`, and hands over those arrays),
+or a fresh build by the solids layer (:func:`gearcad.solids.parts.build_parts`: the same
+construction, from the same analysis, as the B-rep written to ``flexspline.step`` and
+``circular_spline.step``).
 
 Where the platform forks, the job runs in a forked process: started before the analysis, it
-loads the CAD kernel while the caller analyses, then builds (or reads) the two parts, runs the
-mesh check and draws the frames of the animation from the same section polylines, while the
-caller runs the 2D stages. The result comes back pickled (numpy arrays). Without a fork the job
-runs in the caller when its result is asked for.
+loads the CAD kernel while the caller analyses where it has a part to build or read (with the
+arrays handed over it needs numpy only), then runs the mesh check and draws the frames of the
+animation from the same section polylines, while the caller runs the 2D stages. The result
+comes back pickled (numpy arrays). Without a fork the job runs in the caller when its result
+is asked for.
 """
 
 from __future__ import annotations
@@ -45,32 +48,63 @@ def check_kwargs(settings) -> dict:
 POLL = 0.02
 
 
-def _handed_over(folder, need, say) -> dict:
-    """The parts ``need`` read from the B-rep files the solids worker writes into ``folder``
-    (:func:`gearcad.solids.build.hand_over`), waiting for them; a BuildError where the worker
-    says they will not come."""
-    from pathlib import Path
+def prepare_for_check(settings):
+    """The ``prepare`` of the solids worker's :class:`~gearcad.solids.build.Handover`: a
+    toothed part turned into the arrays of its tessellated tooth faces near +y
+    (:func:`gearcad.checks.parts_check.part_mesh` at the check's deflection), so that this
+    job needs no CAD kernel of its own."""
+    def prepare(role, shape, analysis):
+        from gearcad.checks.parts_check import part_bands, part_mesh
 
-    from OCP.BinTools import BinTools
-    from OCP.TopoDS import TopoDS_Shape
+        return part_mesh(analysis.design, role, shape, part_bands(analysis)[role],
+                         settings.tessellation).arrays()
+
+    return prepare
+
+
+def _handed_over(handover, need, say) -> dict:
+    """The parts ``need`` from the files the solids worker writes into the handover folder
+    (:func:`gearcad.solids.build.hand_over`): the tessellated tooth faces (``.npz``) where
+    the handover prepares them, else the B-rep (``.brep``); waiting for them, a BuildError
+    where the worker says they will not come."""
+    from pathlib import Path
 
     from gearcad.core.errors import BuildError
 
-    folder = Path(folder)
+    meshes = getattr(handover, "prepare", None) is not None
+    folder = Path(getattr(handover, "folder", handover))
     t = time.perf_counter()
     out = {}
     for role in need:
-        path = folder / f"{role}.brep"
+        path = folder / f"{role}.{'npz' if meshes else 'brep'}"
         while not path.is_file():
             if (folder / "failed").is_file() or not folder.is_dir():
                 raise BuildError("the mesh check of the built parts: the solids were not built")
             time.sleep(POLL)
-        shape = TopoDS_Shape()
-        BinTools.Read_s(shape, str(path))
-        out[role] = shape
+        if meshes:
+            from gearcad.checks.part_sections import LocalMesh
+
+            with np.load(path) as arrays:
+                out[role] = LocalMesh.from_arrays(arrays)
+        else:
+            from OCP.BinTools import BinTools
+            from OCP.TopoDS import TopoDS_Shape
+
+            shape = TopoDS_Shape()
+            BinTools.Read_s(shape, str(path))
+            out[role] = shape
     say(f"  check: took the {' and '.join(n.replace('_', ' ') for n in need)} as exported, "
         f"{time.perf_counter() - t:.2f} s")
     return out
+
+
+def needs_kernel(built, fs_step, cs_step, handover) -> bool:
+    """Whether the job needs the CAD kernel: to read a STEP or B-rep file, or to build."""
+    if fs_step is not None or cs_step is not None:
+        return True
+    if built:
+        return False
+    return getattr(handover, "prepare", None) is None
 
 
 def _solids(analysis, built, fs_step, cs_step, say, handover=None):
@@ -94,17 +128,15 @@ def _solids(analysis, built, fs_step, cs_step, say, handover=None):
 
 
 def check_sections(analysis, fs, cs, pc):
-    """The section polylines of the two parts at the sections of the check ``pc``
-    (:func:`gearcad.checks.parts_check.part_sections`, the check's deflection)."""
+    """The section polylines of the two parts (solids or their meshes) at the sections of
+    the check ``pc`` (:func:`gearcad.checks.parts_check.part_sections`, the check's
+    deflection)."""
     from gearcad.checks import part_sections as PS
-    from gearcad.checks.parts_check import part_sections
-    from gearcad.solids.dims import part_dims
+    from gearcad.checks.parts_check import part_bands, part_sections
 
-    d = analysis.design
-    dims = part_dims(d, analysis)
-    return part_sections(d, getattr(fs, "wrapped", fs), getattr(cs, "wrapped", cs),
-                         (dims.flexspline.r_root, dims.flexspline.r_tip),
-                         (analysis.cs.tip_radius, analysis.cs.root_radius), len(pc.z),
+    bands = part_bands(analysis)
+    return part_sections(analysis.design, fs, cs, bands["flexspline"],
+                         bands["circular_spline"], len(pc.z),
                          max(pc.deflection.values()) if pc.deflection else PS.DEFLECTION)
 
 
@@ -141,11 +173,15 @@ def run_job(analysis, settings, built=None, fs_step=None, cs_step=None, say=None
     """The job itself: ``{"check": PartsCheck, "frames": dict or None, "assembly": dict or
     None, "seconds": s}`` (``frames``: :func:`animation_frames`; ``assembly``: the assembly
     as it runs, :func:`gearcad.checks.assembly_motion.motion`; both with ``animate``)."""
-    from gearcad.checks.parts_check import check_parts
+    from gearcad.checks.parts_check import check_parts, part_bands, part_mesh
 
     say = say or (lambda *_: None)
     t0 = time.perf_counter()
     fs, cs, sources = _solids(analysis, built, fs_step, cs_step, say, handover)
+    # tessellated once, for the check and the animation's sections
+    bands = part_bands(analysis)
+    fs, cs = (part_mesh(analysis.design, role, part, bands[role], settings.tessellation)
+              for role, part in (("flexspline", fs), ("circular_spline", cs)))
     t1 = time.perf_counter()
     pc = check_parts(analysis, fs, cs, sources=sources, **check_kwargs(settings))
     t2 = time.perf_counter()
@@ -251,7 +287,7 @@ def _child(conn, settings, built, fs_step, cs_step, animate, handover=None):
     signal.signal(signal.SIGTERM, lambda *_: os._exit(143))
     lines = []
     try:
-        if built is None and (fs_step is None or cs_step is None):
+        if needs_kernel(built, fs_step, cs_step, handover):
             from gearcad.solids.build import load_kernel
 
             load_kernel()                          # while the caller analyses

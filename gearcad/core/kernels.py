@@ -632,10 +632,144 @@ def _mesh_scan(a, nx, ny, psi_t, qx, qy, out):
             out[i, j] = ai * psi_t[j] + bi * qx[j] + ci * qy[j]
 
 
+# ---------------------------------------------------------------------------------------------
+# the mesh check of the built parts: clearances of two section polylines
+
+
+@_jit
+def _block_disks(v, K, cx, cy, cr):
+    """Per block of ``K`` segments of the polyline ``v`` (n, 2): the centre (``cx``, ``cy``)
+    of its vertices' bounding box and the largest distance ``cr`` of a vertex from it, a disk
+    that holds the block's segments."""
+    n = v.shape[0] - 1
+    for j in range(cx.shape[0]):
+        i0 = j * K
+        i1 = min(n, i0 + K)
+        x0, x1, y0, y1 = v[i0, 0], v[i0, 0], v[i0, 1], v[i0, 1]
+        for i in range(i0 + 1, i1 + 1):
+            x0, x1 = min(x0, v[i, 0]), max(x1, v[i, 0])
+            y0, y1 = min(y0, v[i, 1]), max(y1, v[i, 1])
+        mx, my = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+        r = 0.0
+        for i in range(i0, i1 + 1):
+            dx, dy = v[i, 0] - mx, v[i, 1] - my
+            r = max(r, math.sqrt(dx * dx + dy * dy))
+        cx[j], cy[j], cr[j] = mx, my, r
+
+
+@_jit
+def _nearest_in_block(px, py, v, j, K, best, seg, uu):
+    """Fold the segments of block ``j`` of ``v`` into the nearest (squared distance ``best``,
+    segment ``seg``, clamped parameter ``uu``) of the point; the lower index wins a tie. The
+    arithmetic is that of :func:`gearcad.checks.polyline_distance._point_segment`."""
+    n = v.shape[0] - 1
+    for k in range(j * K, min(n, j * K + K)):
+        ax, ay = v[k, 0], v[k, 1]
+        dx, dy = v[k + 1, 0] - ax, v[k + 1, 1] - ay
+        l2 = dx * dx + dy * dy
+        inv = 1.0 / l2 if l2 > 0 else 0.0
+        wx, wy = px - ax, py - ay
+        u = min(max((wx * dx + wy * dy) * inv, 0.0), 1.0)
+        qx, qy = wx - u * dx, wy - u * dy
+        d2 = qx * qx + qy * qy
+        if d2 < best or (d2 == best and k < seg):
+            best, seg, uu = d2, k, u
+    return best, seg, uu
+
+
+@_jit
+def _polyline_signed(px, py, v, sign, K, cx, cy, cr, start):
+    """Signed distance of the point (``px``, ``py``) to the polyline ``v`` with the corner
+    signs ``sign`` (:func:`gearcad.checks.polyline_distance.signed_distance`: the nearest
+    segment, lowest index first; the corner's sign at a vertex, else the segment's side) and
+    the nearest segment. The blocks of ``K`` segments (disks ``cx``, ``cy``, ``cr``) are
+    measured from block ``start`` on, only where their disk comes within the best distance:
+    exact."""
+    best, seg, uu = _nearest_in_block(px, py, v, start, K, np.inf, -1, 0.0)
+    reach = math.sqrt(best)
+    for j in range(cx.shape[0]):
+        if j == start:
+            continue
+        dx, dy = px - cx[j], py - cy[j]
+        t = reach + cr[j] + 1e-12
+        if dx * dx + dy * dy > t * t:
+            continue
+        b0 = best
+        best, seg, uu = _nearest_in_block(px, py, v, j, K, best, seg, uu)
+        if best < b0:
+            reach = math.sqrt(best)
+    ax, ay = v[seg, 0], v[seg, 1]
+    dx, dy = v[seg + 1, 0] - ax, v[seg + 1, 1] - ay
+    wx, wy = px - ax, py - ay
+    side = -1.0 if dx * wy - dy * wx > 0 else 1.0
+    vs = 0.0
+    if uu <= 0.0:
+        vs = sign[seg]
+    elif uu >= 1.0:
+        vs = sign[seg + 1]
+    return (vs if vs != 0.0 else side) * math.sqrt(best), seg
+
+
+@_jit
+def _corner_signs(v, out):
+    """:func:`gearcad.checks.polyline_distance.corner_signs` of one polyline."""
+    n = v.shape[0]
+    out[0] = 0.0
+    out[n - 1] = 0.0
+    for i in range(1, n - 1):
+        ax, ay = v[i, 0] - v[i - 1, 0], v[i, 1] - v[i - 1, 1]
+        bx, by = v[i + 1, 0] - v[i, 0], v[i + 1, 1] - v[i, 1]
+        c = ax * by - ay * bx
+        out[i] = 1.0 if c > 0 else (-1.0 if c < 0 else 0.0)
+
+
+@_jit
+def _parts_clearance(placed, axis, cs, cs_sign, g_cs, g_r, g_l, K, lo, hi, right, left):
+    """Signed clearance of the right (vertices 0 .. ``axis``) and left (``axis`` .. end) side
+    of the placed FS polylines ``placed[lo:hi]`` (B, n, 2) against the CS polyline ``cs``
+    (m, 2), both in S2 (:func:`gearcad.checks.parts_check._side_clearance`): per side the
+    least signed distance of its vertices to the CS, and of the CS vertices within the
+    tooth's polar sector [``g_l``, ``g_r``] whose nearest FS segment lies on that side to the
+    FS."""
+    n = placed.shape[1]
+    m = cs.shape[0]
+    nbc = (m - 1 + K - 1) // K
+    ccx, ccy, ccr = np.empty(nbc), np.empty(nbc), np.empty(nbc)
+    _block_disks(cs, K, ccx, ccy, ccr)
+    nbf = (n - 1 + K - 1) // K
+    fcx, fcy, fcr = np.empty(nbf), np.empty(nbf), np.empty(nbf)
+    fsg = np.empty(n)
+    for b in range(lo, hi):
+        v = placed[b]
+        _block_disks(v, K, fcx, fcy, fcr)
+        _corner_signs(v, fsg)
+        r_best, l_best = np.inf, np.inf
+        start = 0
+        for i in range(n):
+            sd, seg = _polyline_signed(v[i, 0], v[i, 1], cs, cs_sign, K, ccx, ccy, ccr, start)
+            start = seg // K
+            if i <= axis:
+                r_best = min(r_best, sd)
+            if i >= axis:
+                l_best = min(l_best, sd)
+        start = 0
+        for k in range(m):
+            g = g_cs[k]
+            if g < g_l[b] or g > g_r[b]:
+                continue
+            sd, seg = _polyline_signed(cs[k, 0], cs[k, 1], v, fsg, K, fcx, fcy, fcr, start)
+            start = seg // K
+            if seg < axis:
+                r_best = min(r_best, sd)
+            else:
+                l_best = min(l_best, sd)
+        right[b], left[b] = r_best, l_best
+
+
 def compiled():
-    """The compiled copy of this module (its ``cell_distance``, ``_search``, ``_region_sdf``
-    and ``_mesh_scan`` are numba functions), or None when numba is missing or ``GEARCAD_PURE``
-    is set."""
+    """The compiled copy of this module (its ``cell_distance``, ``_search``, ``_region_sdf``,
+    ``_mesh_scan`` and ``_parts_clearance`` are numba functions), or None when numba is
+    missing or ``GEARCAD_PURE`` is set."""
     if "ns" in _STATE:
         return _STATE["ns"]
     ns = None

@@ -13,8 +13,9 @@ import os
 import shutil
 import time
 from contextlib import contextmanager
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Callable
 
 from gearcad.files.outputs import new_file_mode, temp_dir, write_json
 from gearcad.core.errors import BuildError, DesignError, one_line
@@ -322,28 +323,57 @@ def load_kernel() -> None:
 HANDED_OVER = ("flexspline", "circular_spline")
 
 
-def hand_over(folder, parts: dict) -> None:
-    """Write the B-rep of each toothed part of ``parts`` into ``folder`` as
+@dataclass(frozen=True)
+class Handover:
+    """Where the toothed parts go to the mesh check of the built parts running beside: a
+    ``folder``, and ``prepare(role, shape, analysis)``, which turns a part (its OCP shape)
+    into the plain arrays the check takes (``{name: ndarray}``, written as ``<role>.npz``),
+    so that the check's process needs no CAD kernel. Without ``prepare`` the B-rep itself is
+    written (``<role>.brep``)."""
+
+    folder: Path
+    prepare: Callable | None = None
+
+
+def _handover_folder(handover):
+    return handover.folder if isinstance(handover, Handover) else handover
+
+
+def hand_over(handover, parts: dict, analysis=None) -> None:
+    """Write each toothed part of ``parts`` into the handover folder (a :class:`Handover` or
+    a folder): the arrays of its ``prepare`` as ``<part>.npz``, else the B-rep as
     ``<part>.brep`` (OCCT's binary format: the exact geometry, no triangulation), each file
     whole or not at all, so that the mesh check of the built parts, running in a process of
-    its own, takes the solids exported here instead of building them again. ``folder`` None:
-    nothing to do."""
-    if folder is None:
+    its own, takes the solids exported here instead of building them again. None: nothing to
+    do."""
+    if handover is None:
         return
-    from OCP.BinTools import BinTools, BinTools_FormatVersion
-
+    folder = Path(_handover_folder(handover))
+    prepare = handover.prepare if isinstance(handover, Handover) else None
     for name in HANDED_OVER:
-        if name in parts:
-            final = Path(folder) / f"{name}.brep"
-            tmp = final.with_name(f".{name}.brep.part")
-            if not BinTools.Write_s(parts[name].wrapped, str(tmp), False, False,
-                                    BinTools_FormatVersion.BinTools_FormatVersion_CURRENT):
-                raise BuildError(f"{name}: its B-rep could not be handed to the mesh check")
+        if name not in parts:
+            continue
+        if prepare is not None:
+            import numpy as np
+
+            final = folder / f"{name}.npz"
+            tmp = final.with_name(f".{name}.part.npz")
+            np.savez(tmp, **prepare(name, parts[name].wrapped, analysis))
             os.replace(tmp, final)
+            continue
+        from OCP.BinTools import BinTools, BinTools_FormatVersion
+
+        final = folder / f"{name}.brep"
+        tmp = final.with_name(f".{name}.brep.part")
+        if not BinTools.Write_s(parts[name].wrapped, str(tmp), False, False,
+                                BinTools_FormatVersion.BinTools_FormatVersion_CURRENT):
+            raise BuildError(f"{name}: its B-rep could not be handed to the mesh check")
+        os.replace(tmp, final)
 
 
-def hand_over_failed(folder, message: str) -> None:
-    """Tell the mesh check waiting on ``folder`` that the parts will not come."""
+def hand_over_failed(handover, message: str) -> None:
+    """Tell the mesh check waiting on the handover folder that the parts will not come."""
+    folder = _handover_folder(handover)
     if folder is not None:
         try:
             (Path(folder) / "failed").write_text(one_line(message) + "\n", encoding="utf-8")
@@ -381,8 +411,9 @@ def build_all(design, analysis, out_dir, formats=DEFAULT_FORMATS, stl_tolerance=
     parts already built share their exports (:func:`run_jobs`). The assembly is composed from
     the part files once both halves are done. The files are the same either way.
 
-    ``handover``: a folder where each toothed part's B-rep is written as soon as it is built
-    (:func:`hand_over`), for the mesh check of the built parts running beside."""
+    ``handover``: a :class:`Handover` (or a folder) where each toothed part is handed over as
+    soon as it is built (:func:`hand_over`), for the mesh check of the built parts running
+    beside."""
     from gearcad.solids import export as E
 
     say = progress or (lambda *_: None)
@@ -401,7 +432,7 @@ def build_all(design, analysis, out_dir, formats=DEFAULT_FORMATS, stl_tolerance=
         say(f"building {design.name}: FS {design.z1} teeth, CS {design.z2} teeth")
     else:
         dims, parts, checks, timings["solids"] = built or make_parts(design, analysis, say)
-        hand_over(handover, parts)
+        hand_over(handover, parts, analysis)
     out_dir = Path(out_dir)
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = temp_dir(out_dir, "build")
@@ -470,7 +501,7 @@ def split_build(analysis, dims, formats, tmp: Path, fine: float, coarse: float, 
                 handover) as theirs_done:
         mine = build_parts(analysis, dims, say, names=("flexspline",))
         t_mine = time.perf_counter() - t0
-        hand_over(handover, mine)
+        hand_over(handover, mine, analysis)
         seconds = _timed(export_jobs(formats, mine, dims, analysis, tmp, fine, coarse))
         payload = theirs_done()
     lines, theirs, solids, checks, t_theirs = payload
@@ -491,7 +522,7 @@ def _child_parts(conn, analysis, dims, formats, tmp, fine, coarse, handover=None
         t = time.perf_counter()
         parts = build_parts(analysis, dims, lines.append, names=FORKED_PARTS)
         t_parts = time.perf_counter() - t
-        hand_over(handover, parts)
+        hand_over(handover, parts, analysis)
         seconds = _timed(export_jobs(formats, parts, dims, analysis, tmp, fine, coarse))
         conn.send(("ok", (lines, seconds, solid_records(parts), outline_checks(parts),
                           t_parts)))
