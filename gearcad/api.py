@@ -339,7 +339,12 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
         hand = outputs.temp_dir(out_dir, "parts")
         handover = Handover(hand, prepare_for_check(settings))
     try:
-        if settings is not None:
+        from gearcad.checks.parts_job import needs_kernel
+
+        # a job that reads or builds parts starts now, to load the CAD kernel while this
+        # process analyses; one that takes the meshes handed over starts after the analysis
+        early = settings is not None and needs_kernel(None, fs_step, cs_step, handover)
+        if early:
             parts_job = start_parts_job(settings, fs_step=fs_step, cs_step=cs_step,
                                         parallel=parallel, handover=handover)
         if "build" in steps and "check" in steps and parallel:
@@ -348,13 +353,16 @@ def run(design: Design, out_dir, principle: str = "exact", samples: int = 1001,
             # started now, it loads the CAD kernel while this process analyses
             worker = start_build(design, None, out_dir, tuple(formats), progress,
                                  handover=handover)
-            if parts_job is not None:
-                parts_job.watch(worker)
         say(f"[1/{n}] conjugate analysis ({principle}) ...")
         a = analyze(design, principle, "envelope", samples)
         if worker is not None:
             worker.send_analysis(a)
+        if settings is not None and not early:
+            parts_job = start_parts_job(settings, fs_step=fs_step, cs_step=cs_step,
+                                        parallel=parallel, handover=handover)
         if parts_job is not None:
+            if worker is not None:
+                parts_job.watch(worker)
             parts_job.send_analysis(a)
         agreement = theory_agreement(a)
         cq = contact_quantities(a)

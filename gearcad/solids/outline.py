@@ -65,15 +65,27 @@ def fs_kink_tol(design) -> float:
     return max(KINK_TOL, 2 * design.g1_tolerance / max(design.tooth.hl, 1e-3))
 
 
-def fs_outline(profile, r_m: float, z1: int) -> list[Piece]:
-    """The closed outer outline of the FS toothed rim, clockwise, z1 teeth."""
+def fs_pitch(profile, r_m: float, z1: int) -> list[Piece]:
+    """One pitch of the FS outline: tooth 0 and the root circle arc to the next tooth."""
     tooth = fs_tooth_pieces(profile, r_m)
     pitch = 2 * math.pi / z1
     d_left = tooth[0].prim.start
     r_root = math.hypot(*tooth[-1].prim.end)
     root = Arc((0.0, 0.0), r_root, tooth[-1].prim.end, _rot(d_left, pitch))
-    one = tooth + [Piece(root, False)]
-    return _repeat(one, pitch, z1)
+    return tooth + [Piece(root, False)]
+
+
+def fs_outline(profile, r_m: float, z1: int) -> list[Piece]:
+    """The closed outer outline of the FS toothed rim, clockwise, z1 teeth."""
+    return _repeat(fs_pitch(profile, r_m, z1), 2 * math.pi / z1, z1)
+
+
+def fs_outline_area(profile, r_m: float, z1: int) -> float:
+    """The area inside the FS outline: ``z1`` times the Green's-theorem sum of one pitch about
+    the gear centre (each pitch is the first one turned about the centre, and every piece's
+    term is unchanged by a turn about it), the same value as ``signed_area`` of the whole
+    outline (its sign dropped) without placing every tooth."""
+    return abs(z1 * signed_area(drop_degenerate(fs_pitch(profile, r_m, z1))))
 
 
 def fs_tooth_closed(profile, r_m: float) -> list[Piece]:

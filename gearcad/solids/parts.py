@@ -27,7 +27,7 @@ from gearcad.core.errors import BuildError
 from gearcad.solids import kernel as K
 from gearcad.solids.dims import PART_NAMES
 from gearcad.solids.outline import (biarc_outline, check_outline, cs_outline, cs_space_pieces, fs_kink_tol,
-                      fs_outline, fs_tooth_pieces, offset_curve, signed_area)
+                      fs_outline, fs_outline_area, fs_tooth_pieces, offset_curve, signed_area)
 
 COLORS = {"flexspline": Color(0.72, 0.74, 0.78), "circular_spline": Color(0.35, 0.38, 0.45),
           "wave_generator": Color(0.85, 0.55, 0.20), "bearing": Color(0.55, 0.70, 0.85)}
@@ -166,8 +166,7 @@ def _modified_rim(part, analysis, dims, mod, check: bool):
     part.volume_brep = K.check_valid(solid, "flexspline rim") if check else None
 
     def area(z):
-        p = section_profile(d, mod, float(mod.zeta(z)))
-        return abs(signed_area(fs_outline(p, d.r_m, d.z1)))
+        return fs_outline_area(section_profile(d, mod, float(mod.zeta(z))), d.r_m, d.z1)
     part.volume_sections = MD.volume_integral(area, zs, dims.r_bore)
     part.sections = [{"z_mm": float(z), "shift_um": p.shift * 1e3, "thinning_um": p.thinning * 1e3,
                       "tip_radius": MD.tip_radius(p, d.r_m),
