@@ -21,20 +21,22 @@ UM = 1e3  # mm -> µm
 MU = "\u00b5m"
 
 
-def _plt():
-    import matplotlib
+#: resolution of the report's PNGs; the figures are laid out at it (text measured once)
+DPI = 110
 
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
 
-    return plt
+def _subplots(figsize, *args, **kw):
+    """A figure at the report's resolution on an Agg canvas, and its axes."""
+    from gearcad.pictures.figures import new_figure
+
+    fig = new_figure(figsize, DPI)
+    return fig, fig.subplots(*args, **kw)
 
 
 def _save(fig, path: Path) -> Path:
-    with outputs.atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    _plt().close(fig)
-    return Path(path)
+    from gearcad.pictures.figures import save_figure
+
+    return save_figure(fig, path, dpi=DPI)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -76,13 +78,12 @@ def figure_backlash(bl: dict, title: str, table_teeth: int | None = None):
     """Two panels over the teeth 0..z1/(2 lobes) from the major axis (the other half is the
     mirror image, flanks swapped): the working flank on a linear scale over the teeth in mesh,
     and the idle flank."""
-    plt = _plt()
     t = np.asarray(bl["tooth"])
     half = t >= 0
     rng = backlash_ranges(bl)
     work, idle = rng["working"], rng["idle"]
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.4),
-                                   gridspec_kw={"width_ratios": [1.35, 1.0]})
+    fig, (ax1, ax2) = _subplots((11, 4.4), 1, 2,
+                                gridspec_kw={"width_ratios": [1.35, 1.0]})
     m = half & in_mesh(bl, work)
     tt = t[m]
     circ = np.asarray(bl[f"backlash_{work}"], float)[m] * UM
@@ -145,13 +146,13 @@ def figure_map(theta, teeth, clearance, title: str, tolerance: float = 0.0, wors
     """Clearance by tooth and WG angle on a diverging scale centred on 0 (red: interference,
     blue: clear; clearances beyond the range in grey), the tolerance as a dashed contour
     and a mark on the colour bar, the worst cell marked."""
-    plt = _plt()
+    from matplotlib import colormaps
     from matplotlib.colors import TwoSlopeNorm
 
     c = np.asarray(clearance, float) * UM
     lo, hi = map_limits(clearance, tolerance, clear)
-    cmap = plt.get_cmap("RdBu").with_extremes(over="0.85", under="black")
-    fig, ax = plt.subplots(figsize=(8.5, 5.2))
+    cmap = colormaps["RdBu"].with_extremes(over="0.85", under="black")
+    fig, ax = _subplots((8.5, 5.2))
     deg = np.degrees(theta)
     im = ax.pcolormesh(deg, teeth, c, cmap=cmap, norm=TwoSlopeNorm(0.0, lo, hi),
                        shading="nearest")
@@ -194,8 +195,7 @@ def trajectory_title(design_name: str, traj: dict, lobes: int) -> str:
 
 
 def figure_trajectories(traj: dict, cs_outline: np.ndarray, roots_xy, contact, title: str):
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(9.5, 5.2))
+    fig, ax = _subplots((9.5, 5.2))
     ax.plot(cs_outline[:, 0], cs_outline[:, 1], "k-", lw=0.9, label="CS outline")
     ax.plot(*traj["A"].T, "-", lw=1.2, label="tip corner A (right)")
     ax.plot(*traj["A_left"].T, "-", lw=1.2, label="tip corner A' (left)")
@@ -223,11 +223,10 @@ def plot_trajectories(traj: dict, cs_outline: np.ndarray, roots_xy, contact, pat
 
 
 def figure_contact(theta, count, title: str, tol_um: float):
-    plt = _plt()
     from matplotlib.ticker import MaxNLocator
 
     count = np.asarray(count)
-    fig, ax = plt.subplots(figsize=(8, 3.6))
+    fig, ax = _subplots((8, 3.6))
     ax.step(np.degrees(theta), count, where="mid")
     ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_ylim(count.min() - 1, count.max() + 1)
@@ -247,13 +246,12 @@ def figure_mesh(analysis, kin, clearance0, title: str, teeth: int = 2):
     """The teeth in mesh at the major axis with the WG at angle 0, in the CS frame: FS teeth
     ``-teeth .. teeth`` placed by the exact kinematics against the CS tooth spaces, each
     labelled with its clearance at WG angle 0 (``clearance0`` per tooth, mm)."""
-    plt = _plt()
     from gearcad.core.geometry2d import _rot, chain_points
 
     d, cs = analysis.design, analysis.cs
     tooth = chain_points(analysis.profile.tooth_chain(), 2e-4)
     space = chain_points(cs.space_chain(), 2e-4)
-    fig, ax = plt.subplots(figsize=(9, 3.9))
+    fig, ax = _subplots((9, 3.9))
     p1, p2 = 2 * math.pi / d.z1, 2 * math.pi / d.z2
     lo_y = np.inf
     idx = np.arange(-teeth, teeth + 1)

@@ -811,17 +811,13 @@ def summary_text(result: LoadedResult) -> str:
 def plot_loaded(result: LoadedResult, path):
     """The loaded behaviour on one PNG: twist curve with its three-slope fit, load per tooth
     at the rated torque, efficiency against torque at each speed, stresses and safety."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from gearcad.pictures.figures import save_figure
+    from gearcad.pictures.figures import new_figure, save_figure
 
     r = result
     inp = r.inputs
     cv = r.curve
-    fig, ax = plt.subplots(2, 2, figsize=(11, 8.5))
+    fig = new_figure((11, 8.5), 120)        # laid out at the resolution it is saved at
+    ax = fig.subplots(2, 2)
     a = ax[0, 0]
     a.plot(cv["torque"] * 1e-3, cv["twist"] / ARCMIN, "k-", label="model (mean over WG angles)")
     K1, K2, K3 = r.K
@@ -864,4 +860,4 @@ def plot_loaded(result: LoadedResult, path):
     a.set_title(f"FS stress at rated: Goodman SF {s['safety_factor']:.2f} ({s['critical']}), "
                 f"target {s['target']:g}", fontsize=9)
     fig.tight_layout()
-    return save_figure(fig, path)
+    return save_figure(fig, path, dpi=120)

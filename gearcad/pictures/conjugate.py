@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from gearcad.pictures.figures import save_figure
+from gearcad.pictures.figures import new_figure, save_figure
 from gearcad.core.analysis import ConjugateAnalysis
 from gearcad.core.geometry2d import chain_points
 from gearcad.core.profile import SEGMENTS
@@ -14,25 +14,19 @@ from gearcad.core.profile import SEGMENTS
 BRANCH_COLOURS = {1: "tab:blue", 2: "tab:orange", 3: "tab:green", 4: "tab:purple"}
 
 
-def _figure(*args, **kw):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt, plt.figure(*args, **kw)
+DPI = 130
 
 
 def plot_analysis(a: ConjugateAnalysis, path) -> None:
     """The conjugate plot of :func:`figure_analysis`, saved as PNG."""
-    save_figure(figure_analysis(a), path, dpi=130)
+    save_figure(figure_analysis(a), path, dpi=DPI)
 
 
 def figure_analysis(a: ConjugateAnalysis):
     """Three panels: the FS tooth at the major axis with the conjugate points by branch and the
     fitted CS arcs (S2); the s-phi1 root diagram; the fitted flank's deviation from the exact
     conjugate points."""
-    plt, fig = _figure(figsize=(15, 6.6))
+    fig = new_figure((15, 6.6), DPI)
     ax1, ax2, ax3 = fig.subplots(1, 3, gridspec_kw={"width_ratios": [1.1, 1.0, 0.9]})
     r, cs = a.roots, a.cs
     # (1) S2 geometry
@@ -97,7 +91,7 @@ def figure_analysis(a: ConjugateAnalysis):
     fig.text(0.01, 0.01, "S2: frame fixed to the CS, origin at the gear centre, y2 along the "
              "axis of CS tooth space 0.  Branch: the first (1) or second (2) root of the "
              "meshing equation from the major axis (conjugate regions 1 and 2).  Root, not "
-             "contact: a solution covered by another position of the tooth or outside the CS "
-             "root and tip circles.", fontsize=8, wrap=True)
+             "contact: a solution covered by another position of the tooth\nor outside the CS "
+             "root and tip circles.", fontsize=8)
     fig.tight_layout(rect=(0, 0.05, 1, 1))
     return fig
