@@ -23,7 +23,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from gearcad.checks.clearance import (ClearanceEngine, _fs_pieces, _take_pose, sweep,
+from gearcad.checks.clearance import (ClearanceEngine, _fs_pieces, _take_pose, sharing, sweep,
                                      tooth_period, tooth_phi, wg_angles)
 from gearcad.core.kinematics import make_kinematics
 from gearcad.core.rim import rim_arcs
@@ -161,6 +161,13 @@ class SectionSweep:
         """Signed clearance (mm) of the right side of ``profile`` at the poses ``idx``
         (indices into :attr:`phi`; default all): what :meth:`ModifiedEngine.right_clearance`
         gives at these poses."""
+        if idx is None and sharing():
+            # every pose, in order: the chunks are views of the poses and the frame
+            out = np.empty(self.size)
+            for lo in range(0, self.size, self.chunk):
+                i = slice(lo, min(self.size, lo + self.chunk))
+                out[i] = self._right(profile, i)
+            return out
         idx = np.arange(self.size) if idx is None else np.asarray(idx, dtype=np.intp)
         out = np.empty(idx.size)
         for lo in range(0, idx.size, self.chunk):

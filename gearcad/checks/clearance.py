@@ -68,7 +68,7 @@ _SHARING = {"on": True}
 #: the sweeps made (:func:`sweep`), by engine, tooth and positions: the coning sections, the
 #: axial table and the nominal sweep ask for the same section more than once
 _SWEEPS: "OrderedDict[tuple, tuple]" = OrderedDict()
-_SWEEPS_KEPT = 24
+_SWEEPS_KEPT = 16
 
 
 def sharing() -> bool:

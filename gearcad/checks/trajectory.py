@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from gearcad.checks.clearance import sharing
 from gearcad.core.geometry2d import s1_to_s2
 from gearcad.core.kinematics import ExactKinematics
 from gearcad.core.rim import rim_arcs
@@ -28,7 +29,8 @@ def trajectories(kin: ExactKinematics, profile, n: int = 721) -> dict:
     A = np.asarray(profile.A)
     pts = np.array([A, A * [-1.0, 1.0], [0.0, 0.0]])
     placed = pose.place(pts)
-    rim = rim_arcs(kin, profile, phi, ahead=True)
+    # the rim's own poses at phi are these (the same solve of the same positions)
+    rim = rim_arcs(kin, profile, phi, ahead=True, pose0=pose if sharing() else None)
 
     def put(q):
         return np.column_stack(s1_to_s2(q[:, 0], q[:, 1], pose.psi, pose.o2[0], pose.o2[1]))
