@@ -87,6 +87,7 @@ def old_module(mod_name: str, rev: str) -> types.ModuleType:
                          capture_output=True, text=True).stdout
     mod = types.ModuleType(mod_name + "_at_" + rev)
     mod.__file__ = str(ROOT / rel)
+    sys.modules[mod.__name__] = mod           # dataclasses look their module up there
     exec(compile(src, mod.__file__, "exec"), mod.__dict__)
     return mod
 

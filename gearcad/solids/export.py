@@ -12,7 +12,10 @@ is two-level: the tooth faces (lateral faces of the toothed extrusion, in the ba
 root and tip circles) are meshed first with the fine tolerance, then the rest of the part with
 the coarse one (default 1e-3 mm, 1 um: far below any machining tolerance on the wall, hub and
 ring). The shared edges keep the discretisation of the finer face, so the mesh stays
-watertight (tested). Binary STL stores float32: at 34 mm its resolution is 4 nm.
+watertight (tested). The faces swept straight along an arc (the CS flanks, tips and roots, the
+modified FS flanks) are not given to the mesher at all: they are strips between their two
+uniformly divided arcs (:mod:`gearcad.solids.stl`), which is exact to the chord tolerance and
+takes half the FS's meshing time. Binary STL stores float32: at 34 mm its resolution is 4 nm.
 """
 
 from __future__ import annotations
@@ -129,12 +132,15 @@ def extrusion_faces(shape):
 
 def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
          coarse_tol: float = STL_BODY_TOLERANCE, angular: float = STL_ANGULAR_TOLERANCE,
-         ruled_faces=()):
+         ruled_faces=(), strips: bool = True):
     """Two-level tessellation in place (see the module docstring): ``fine_faces`` (tooth
-    faces) first with the fine tolerance (those that are spline extrusions, the exact-spline CS
-    flanks, from their boundary nodes only), ``ruled_faces`` (spline extrusions, if any) from
-    their boundary nodes only, then the rest of the part, which reuses their edge
-    discretisation."""
+    faces) first with the fine tolerance, ``ruled_faces`` (spline extrusions, if any) with the
+    coarse one, then the rest of the part, which reuses their edge discretisation. Of both,
+    the faces swept straight along an arc (cylinders, extrusions of an arc) are strips between
+    the uniformly divided arcs (:mod:`gearcad.solids.stl`), the other spline extrusions strips
+    between the nodes the mesher puts on their two profile edges (:func:`strip_triangulate`),
+    the rest meshed. ``strips=False`` meshes the arc faces too (and strips only the spline
+    extrusions): the mesher's tessellation, to compare with."""
     from OCP.BRepMesh import BRepMesh_IncrementalMesh
     from OCP.BRepTools import BRepTools
     from OCP.IMeshTools import IMeshTools_MeshAlgoType, IMeshTools_Parameters
@@ -142,6 +148,7 @@ def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
 
     from gearcad.solids.imports import pool_allowed
     from gearcad.solids.kernel import compound
+    from gearcad.solids.stl import strip_faces
 
     def params(deflection, algo, interior=True):
         p = IMeshTools_Parameters()
@@ -160,16 +167,21 @@ def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
         p.ControlSurfaceDeflection = interior
         return p
 
-
     # Delabella triangulates the long-boundary planar caps of the toothed parts far faster
     # than Watson, but has been seen to give up on a face (the cam cap); then the whole part
     # is meshed again with Watson. A face without triangulation is an error, never a hole.
     coarse = max(coarse_tol, fine_tol)
-    fine_ruled = [f for f in fine_faces if _is_extrusion(f)]
-    fine_analytic = [f for f in fine_faces if not _is_extrusion(f)]
+    fine_ids = set(map(hash, fine_faces))
+    ruled_faces = [f for f in ruled_faces if hash(f) not in fine_ids]
     for algo in (IMeshTools_MeshAlgoType.IMeshTools_MeshAlgoType_Delabella,
                  IMeshTools_MeshAlgoType.IMeshTools_MeshAlgoType_Watson):
         BRepTools.Clean_s(shape)
+        done = strip_faces([(f, fine_tol) for f in fine_faces]
+                           + [(f, coarse) for f in ruled_faces], angular) if strips else set()
+        fine_rest = [f for f in fine_faces if hash(f) not in done]
+        fine_ruled = [f for f in fine_rest if _is_extrusion(f)]
+        fine_analytic = [f for f in fine_rest if not _is_extrusion(f)]
+        ruled_rest = [f for f in ruled_faces if hash(f) not in done]
         # Watson is the faster one on the many small tooth faces
         watson = IMeshTools_MeshAlgoType.IMeshTools_MeshAlgoType_Watson
         if fine_analytic:
@@ -181,8 +193,8 @@ def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
             # nodes under surface-deflection control would only fill it (hundreds of MB)
             BRepMesh_IncrementalMesh(compound(fine_ruled), params(fine_tol, watson, False),
                                      Message_ProgressRange())
-        if ruled_faces:
-            BRepMesh_IncrementalMesh(compound(ruled_faces), params(coarse, watson, False),
+        if ruled_rest:
+            BRepMesh_IncrementalMesh(compound(ruled_rest), params(coarse, watson, False),
                                      Message_ProgressRange())
         BRepMesh_IncrementalMesh(shape, params(coarse, algo), Message_ProgressRange())
         if _all_faces_meshed(shape):
@@ -289,13 +301,14 @@ def _all_faces_meshed(shape) -> bool:
 
 
 def export_stl(part, path, band=None, fine_tol: float = STL_FLANK_TOLERANCE,
-               coarse_tol: float = STL_BODY_TOLERANCE) -> Path:
-    """Binary STL of one part. ``band`` = (r_lo, r_hi) of the toothed faces, or None."""
+               coarse_tol: float = STL_BODY_TOLERANCE, strips: bool = True) -> Path:
+    """Binary STL of one part. ``band`` = (r_lo, r_hi) of the toothed faces, or None;
+    ``strips``: see :func:`mesh`."""
     from OCP.StlAPI import StlAPI_Writer
 
     shape = part.wrapped
     faces = tooth_faces(shape, *band) if band else []
-    mesh(shape, faces, fine_tol, coarse_tol, ruled_faces=extrusion_faces(shape))
+    mesh(shape, faces, fine_tol, coarse_tol, ruled_faces=extrusion_faces(shape), strips=strips)
     w = StlAPI_Writer()
     w.ASCIIMode = False
     with atomic_path(path) as tmp:

@@ -1,0 +1,111 @@
+"""The STL strips of straight-swept arc faces (gearcad.solids.stl) against the exact surfaces
+and against the mesher's own tessellation, on a part whose every surface is known in closed
+form: a disc with twelve round notches and a bore, extruded straight (cylinders) and slanted
+(surfaces of linear extrusion of circles, as the modified FS flanks are)."""
+
+from __future__ import annotations
+
+import math
+import random
+
+import numpy as np
+import pytest
+
+pytest.importorskip("build123d")
+
+from gearcad.solids import export as E  # noqa: E402
+from gearcad.solids.stl import arc_segments, strip_faces  # noqa: E402
+
+R_OUT, R_NOTCH, R_PITCH, R_BORE, N, H = 20.0, 2.5, 20.0, 8.0, 12, 6.0
+TOL = 1e-4           # chord tolerance of the test (coarser than the STL default: fast)
+
+
+def notched_disc(slant: float):
+    from build123d import BuildSketch, Circle, Mode, PolarLocations, extrude
+
+    with BuildSketch() as sk:
+        Circle(R_OUT)
+        with PolarLocations(R_PITCH, N):
+            Circle(R_NOTCH, mode=Mode.SUBTRACT)
+        Circle(R_BORE, mode=Mode.SUBTRACT)
+    return extrude(sk.sketch, amount=H, dir=(slant, 0.0, 1.0))
+
+
+def surface_distance(p, slant: float):
+    """Distance of points to the nearest lateral surface of :func:`notched_disc`, measured in
+    the section plane (the sections are translates of the sketch by ``slant * z`` in x)."""
+    q = p[:, :2] - np.column_stack([slant * p[:, 2], np.zeros(len(p))])
+    r = np.hypot(q[:, 0], q[:, 1])
+    d = np.minimum(np.abs(r - R_OUT), np.abs(r - R_BORE))
+    for k in range(N):
+        a = 2 * math.pi * k / N
+        c = R_PITCH * np.array([math.sin(a), math.cos(a)])
+        d = np.minimum(d, np.abs(np.hypot(q[:, 0] - c[0], q[:, 1] - c[1]) - R_NOTCH))
+    return d
+
+
+def test_arc_segments_meet_the_chord_and_angle_limits_and_no_fewer_would():
+    rng = random.Random(7)
+    for _ in range(2000):
+        r = 10 ** rng.uniform(-2, 2)
+        span = rng.uniform(1e-4, 2 * math.pi) * rng.choice((-1, 1))
+        tol = 10 ** rng.uniform(-7, -1)
+        ang = rng.uniform(0.02, 0.5)
+        n = arc_segments(r, span, tol, ang)
+        step = abs(span) / n
+        assert step <= ang * (1 + 1e-9)
+        assert r * (1 - math.cos(step / 2)) <= tol * (1 + 1e-9) or tol >= r
+        if n > 1:
+            wider = abs(span) / (n - 1)
+            assert wider > ang or r * (1 - math.cos(wider / 2)) > tol
+
+
+@pytest.mark.parametrize("slant", [0.0, 0.15])
+def test_strips_take_every_bounded_arc_face_and_lie_on_the_surface(slant, tmp_path):
+    """The 24 faces between two arcs and two straight edges (twelve notches, twelve pieces of
+    the rim) are strips; the bore (a closed cylinder) and the caps are left to the mesher. The
+    STL is watertight with consistent winding, its vertices lie on the exact surfaces, its
+    triangles' centroids within the chord tolerance of them, and its volume within area x
+    tolerance of the solid's, as the mesher's tessellation is."""
+    import trimesh
+
+    part = notched_disc(slant)
+    assert part.is_valid
+    from OCP.BRepTools import BRepTools
+
+    shape = part.wrapped
+    done = strip_faces([(f.wrapped, TOL) for f in part.faces()], E.STL_ANGULAR_TOLERANCE)
+    assert len(done) == 2 * N
+    BRepTools.Clean_s(shape)
+
+    meshes = {}
+    for strips in (False, True):
+        path = tmp_path / f"part-{strips}.stl"
+        E.export_stl(part, path, (0.0, 1e3), fine_tol=TOL, coarse_tol=TOL, strips=strips)
+        m = trimesh.load(path)
+        assert m.is_watertight and m.is_winding_consistent, strips
+        assert m.volume > 0
+        assert abs(m.volume - part.volume) <= part.area * TOL, strips
+        meshes[strips] = m
+    m = meshes[True]
+    side = np.abs(np.asarray(m.face_normals)[:, 2]) < 0.99
+    v = np.asarray(m.vertices, float)
+    on_side = np.unique(np.asarray(m.faces)[side])
+    assert surface_distance(v[on_side], slant).max() < 5e-6          # float32 coordinates
+    c = np.asarray(m.triangles_center, float)[side]
+    dev = surface_distance(c, slant)
+    assert dev.max() <= TOL + 5e-6
+    # and not needlessly fine: the chords use most of the tolerance somewhere
+    assert dev.max() > 0.3 * TOL
+    # the strips and the mesher's triangles describe the same surfaces
+    gap = trimesh.proximity.closest_point(meshes[False], c[::7])[1]
+    assert gap.max() <= 2 * TOL + 5e-6
+
+
+def test_faces_that_are_not_strips_are_left_untouched():
+    """A sphere and a cone are no straight-swept arc faces: nothing is done to them."""
+    from build123d import Cone, Sphere
+
+    for solid in (Sphere(5), Cone(4, 1, 3)):
+        faces = [(f.wrapped, TOL) for f in solid.faces()]
+        assert strip_faces(faces, E.STL_ANGULAR_TOLERANCE) == set()
