@@ -1,5 +1,6 @@
 """Time the mesh check of the built parts (gearcad.checks.parts_check) at its defaults on the
-reference design and on the three-lobe design (lobes = 3, z2 = 163), print the minimum
+reference design (with its tooth modification), on the published design and on the three-lobe
+design (the published one with lobes = 3, z2 = 163), print the minimum
 clearance per section beside the 2D engine's (with the coning stage), and the agreement of
 the nominal section (coning off) with the 2D engine on the 16 brute-force designs
 (``corner_designs() + random_designs(4, seed=21)`` of tests/designs.py): the two minima, the
@@ -53,20 +54,36 @@ def build(a, rim_only: bool = False):
     return fs, P.CircularSpline(a, dims.circular_spline)
 
 
-def timing() -> None:
+def coning_2d(a, factors):
+    """The 2D engine's coning stage at ``factors`` (each end section's own modified tooth
+    where the design carries a tooth modification, as the check pipeline does)."""
+    from gearcad.checks.axial import section_engine
     from gearcad.checks.coning import coning_check
+    from gearcad.core.modification import section_profile
+
+    d, mod, engines = a.design, a.modification, None
+    if mod is not None and mod.any:
+        b = mod.face_width
+        engines = [section_engine(d, a.cs, section_profile(d, mod, float(mod.zeta(z))), f)
+                   for z, f in zip((0.0, mod.nominal_z, b), factors)]
+    return coning_check(d, a.profile, a.cs, factors, backlash_teeth=1, engines=engines)
+
+
+def timing() -> None:
+    from gearcad.api import analyze
     from gearcad.checks.parts_check import check_parts
-    from gearcad.core.analysis import analyze
     from gearcad.files.templates import load_design
 
-    ref = load_design(ROOT / "templates" / "hd20-i80-published.toml")
-    for d in (ref, dataclasses.replace(ref, name="three-lobe", lobes=3, z2=163)):
+    published = load_design(ROOT / "templates" / "hd20-i80-published.toml")
+    modified = load_design(ROOT / "templates" / "hd20-i80-reference.toml")
+    for d in (modified, published,
+              dataclasses.replace(published, name="three-lobe", lobes=3, z2=163)):
         a = analyze(d)
         fs, cs = build(a)
         t = time.perf_counter()
         r = check_parts(a, fs, cs)
         wall = time.perf_counter() - t
-        two_d = coning_check(d, a.profile, a.cs, r.factors, backlash_teeth=1)
+        two_d = coning_2d(a, r.factors)
         print(f"{d.name}: mesh check {wall:.2f} s ({r.timings}), band {r.band * 1e3:.4f} um")
         for s, row in zip(r.section_summary(), two_d):
             print(f"  {s['section']:>6} z = {s['z']:.3f} mm  w0 x {s['factor']:.4f}:  "

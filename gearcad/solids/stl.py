@@ -22,6 +22,7 @@ to the mesher (:func:`gearcad.solids.export.mesh`).
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 
@@ -262,23 +263,23 @@ def _store(plan, emap, pts, tri, polys, tol):
     from OCP.Poly import Poly_PolygonOnTriangulation, Poly_Triangle, Poly_Triangulation
     from OCP.TopLoc import TopLoc_Location
 
-    t = Poly_Triangulation(len(pts), len(tri), False)
-    set_node = t.SetNode
-    for k, (x, y, z) in enumerate(pts.tolist(), start=1):
-        set_node(k, gp_Pnt(x, y, z))
-    set_tri = t.SetTriangle
-    for k, (n1, n2, n3) in enumerate((tri + 1).tolist(), start=1):
-        set_tri(k, Poly_Triangle(n1, n2, n3))
+    # the calls are mapped over the columns (no Python loop per node: this is most of the
+    # strips' time)
+    n, m = len(pts), len(tri)
+    t = Poly_Triangulation(n, m, False)
+    x, y, z = pts.T.tolist()
+    deque(map(t.SetNode, range(1, n + 1), map(gp_Pnt, x, y, z)), 0)
+    a, b, c = (tri + 1).T.tolist()
+    deque(map(t.SetTriangle, range(1, m + 1), map(Poly_Triangle, a, b, c)), 0)
     t.Deflection(tol)
     bld = BRep_Builder()
     bld.UpdateFace(plan.face, t)
     loc = TopLoc_Location()
     for ei, (idx, par) in polys.items():
+        k = range(1, len(idx) + 1)
         pol = Poly_PolygonOnTriangulation(len(idx), True)
-        sn, sp = pol.SetNode, pol.SetParameter
-        for k, (n, p) in enumerate(zip((idx + 1).tolist(), par.tolist()), start=1):
-            sn(k, n)
-            sp(k, p)
+        deque(map(pol.SetNode, k, (idx + 1).tolist()), 0)
+        deque(map(pol.SetParameter, k, par.tolist()), 0)
         pol.Deflection(tol)
         bld.UpdateEdge(emap.FindKey(ei), pol, t, loc)
 
