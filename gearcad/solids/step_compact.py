@@ -31,12 +31,15 @@ _REF = re.compile(rb"'(?:[^']|'')*'|#(\d+)")                # a quoted text, or 
 _BLANK = re.compile(rb"\s+")
 _MINUS_ZERO = re.compile(rb"(?<=[(,])-0\.(?=[,)])")
 
-#: the records that are pure geometry (no topology, no names but the empty label)
-GEOMETRY = (b"CARTESIAN_POINT(", b"DIRECTION(", b"VECTOR(", b"AXIS1_PLACEMENT(",
-            b"AXIS2_PLACEMENT_3D(", b"LINE(", b"CIRCLE(", b"ELLIPSE(", b"PLANE(",
-            b"CYLINDRICAL_SURFACE(", b"CONICAL_SURFACE(", b"SPHERICAL_SURFACE(",
-            b"TOROIDAL_SURFACE(", b"SURFACE_OF_LINEAR_EXTRUSION(",
-            b"SURFACE_OF_REVOLUTION(")
+#: the records that are pure geometry (no topology, no names but the empty label), by level:
+#: a record refers to geometric records of lower levels only
+_LEVELS = ((b"CARTESIAN_POINT(", b"DIRECTION("),
+           (b"VECTOR(", b"AXIS1_PLACEMENT(", b"AXIS2_PLACEMENT_3D("),
+           (b"LINE(", b"CIRCLE(", b"ELLIPSE(", b"PLANE(", b"CYLINDRICAL_SURFACE(",
+            b"CONICAL_SURFACE(", b"SPHERICAL_SURFACE(", b"TOROIDAL_SURFACE("),
+           (b"SURFACE_OF_LINEAR_EXTRUSION(", b"SURFACE_OF_REVOLUTION("))
+GEOMETRY = tuple(t for level in _LEVELS for t in level)
+_LEVEL = {t: k for k, level in enumerate(_LEVELS) for t in level}
 
 
 def compact_step(text: bytes) -> bytes:
@@ -56,25 +59,38 @@ def compact_step(text: bytes) -> bytes:
         i = int(m.group(1))
         return b"#%d" % same.get(i, i)
 
-    # a record refers to records written after it (OCCT writes users first), so from the
-    # last record up every reference of a geometric record is already shared; geometric
-    # records carry no text but the empty label, so every '#' in them is a reference
-    for k in reversed([k for k, t in enumerate(texts) if t.startswith(GEOMETRY)]):
-        key = texts[k]
-        if b"\n" in key or b" " in key:
-            key = _BLANK.sub(b"", key)
+    # a geometric record refers only to geometric records of a lower level (points and
+    # directions; vectors and placements; curves and elementary surfaces; swept surfaces) or
+    # to records that are not merged, so level by level every reference of a record is already
+    # shared when its text is made a key; geometric records carry no text but the empty
+    # label, so every '#' in them is a reference. Each level's texts are normalised in one
+    # pass, joined; of equal keys the last record in the file is kept
+    levels: list[list[int]] = [[] for _ in _LEVELS]
+    for k, t in enumerate(texts):
+        if t.startswith(GEOMETRY):
+            levels[_LEVEL[t[:t.index(b"(") + 1]]].append(k)
+    for ks in levels:
+        if not ks:
+            continue
+        key = b"\0".join([texts[k] for k in ks])
+        key = _BLANK.sub(b"", key)
         if b"-0." in key:
             key = _MINUS_ZERO.sub(b"0.", key)
-        if b"#" in key:
+        if same and b"#" in key:
             key = _NUMBER.sub(shared, key)
-        i = ids[k]
-        j = first.setdefault(key, i)
-        if j != i:
-            same[i] = j
+        keys = key.split(b"\0")
+        for k, kk in zip(reversed(ks), reversed(keys)):
+            i = ids[k]
+            j = first.setdefault(kk, i)
+            if j != i:
+                same[i] = j
     kept = [(i, t) for i, t in zip(ids, texts) if i not in same]
     # the records referred to most get the shortest numbers (the first three stay first: a
     # part file starts with its protocol, context and shape definition)
-    uses = Counter(same.get(i, i) for i in map(int, _NUMBER.findall(b"".join(texts))))
+    uses: Counter = Counter()
+    for ref, n in Counter(_NUMBER.findall(b"".join(texts))).items():
+        i = int(ref)
+        uses[same.get(i, i)] += n
     kept = kept[:3] + sorted(kept[3:], key=lambda r: -uses[r[0]])
     number = {i: b"#%d" % k for k, (i, _) in enumerate(kept, 1)}
     for i, j in same.items():
