@@ -65,38 +65,18 @@ def polar(xy: np.ndarray) -> np.ndarray:
 def _faces_in_window(shape, half_angle: float, r_lo: float, r_hi: float):
     """Lateral faces (not normal to the axis) with every vertex inside the radial band and some
     part of their angular span inside ``|g| <= half_angle``."""
-    from OCP.BRep import BRep_Tool
-    from OCP.BRepAdaptor import BRepAdaptor_Surface
-    from OCP.GeomAbs import GeomAbs_Plane
-    from OCP.TopAbs import TopAbs_FACE, TopAbs_VERTEX
-    from OCP.TopExp import TopExp_Explorer
-    from OCP.TopoDS import TopoDS
+    from gearcad.solids.kernel import face_vertices, normal_to_axis, per_face
 
-    out = []
-    ex = TopExp_Explorer(shape, TopAbs_FACE)
-    while ex.More():
-        f = TopoDS.Face(ex.Current())
-        ex.Next()
-        pts = []
-        vx = TopExp_Explorer(f, TopAbs_VERTEX)
-        while vx.More():
-            p = BRep_Tool.Pnt_s(TopoDS.Vertex(vx.Current()))
-            pts.append((p.X(), p.Y()))
-            vx.Next()
-        if not pts:
-            continue
-        pts = np.array(pts)
-        r = np.hypot(pts[:, 0], pts[:, 1])
-        if r.min() < r_lo or r.max() > r_hi or pts[:, 1].min() <= 0:
-            continue
-        g = polar(pts)
-        if g.max() < -half_angle or g.min() > half_angle:
-            continue
-        s = BRepAdaptor_Surface(f)
-        if s.GetType() == GeomAbs_Plane and abs(s.Plane().Axis().Direction().Z()) > 0.5:
-            continue
-        out.append(f)
-    return out
+    faces, pts, start = face_vertices(shape)
+    if not len(pts):
+        return []
+    r = np.hypot(pts[:, 0], pts[:, 1])
+    g = polar(pts[:, :2])
+    keep = ((per_face(r, start, np.minimum) >= r_lo) & (per_face(r, start, np.maximum) <= r_hi)
+            & (per_face(pts[:, 1], start, np.minimum) > 0)
+            & (per_face(g, start, np.maximum) >= -half_angle)
+            & (per_face(g, start, np.minimum) <= half_angle))
+    return [f for f, k in zip(faces, keep) if k and not normal_to_axis(f)]
 
 
 def local_mesh(shape, half_angle: float, r_lo: float, r_hi: float,

@@ -79,30 +79,15 @@ def assembly(parts: dict):
 def tooth_faces(shape, r_lo: float, r_hi: float):
     """Lateral faces of the toothed extrusion: not normal to the axis, and all their vertices
     between the radii r_lo and r_hi (the band of the teeth)."""
-    from OCP.BRep import BRep_Tool
-    from OCP.BRepAdaptor import BRepAdaptor_Surface
-    from OCP.GeomAbs import GeomAbs_Plane
-    from OCP.TopAbs import TopAbs_FACE, TopAbs_VERTEX
-    from OCP.TopExp import TopExp_Explorer
-    from OCP.TopoDS import TopoDS
+    from gearcad.solids.kernel import face_vertices, normal_to_axis, per_face
 
-    out = []
-    ex = TopExp_Explorer(shape, TopAbs_FACE)
-    while ex.More():
-        f = TopoDS.Face(ex.Current())
-        ex.Next()
-        s = BRepAdaptor_Surface(f)
-        if s.GetType() == GeomAbs_Plane and abs(s.Plane().Axis().Direction().Z()) > 0.5:
-            continue
-        vx = TopExp_Explorer(f, TopAbs_VERTEX)
-        ok = True
-        while vx.More() and ok:
-            p = BRep_Tool.Pnt_s(TopoDS.Vertex(vx.Current()))
-            ok = r_lo <= math.hypot(p.X(), p.Y()) <= r_hi
-            vx.Next()
-        if ok:
-            out.append(f)
-    return out
+    faces, pts, start = face_vertices(shape)
+    r = np.hypot(pts[:, 0], pts[:, 1])
+    inside = ((r >= r_lo) & (r <= r_hi)).astype(float)
+    ok = per_face(inside, start, np.minimum)
+    # a face without vertices (a closed surface) counts as inside, as a vertex scan finds none
+    ok = np.isnan(ok) | (ok == 1.0)
+    return [f for f, k in zip(faces, ok) if k and not normal_to_axis(f)]
 
 
 def _is_extrusion(face) -> bool:

@@ -266,6 +266,50 @@ def single_solid(shape, what: str):
     return solids[0]
 
 
+def face_vertices(shape):
+    """Every face of ``shape`` with the points of its vertices, in one table: (faces, points
+    (n, 3) array, start) where the vertices of ``faces[k]`` are ``points[start[k]:start[k +
+    1]]`` (a face without vertices has none). The filters that pick faces by where their
+    vertices lie work on the whole table at once."""
+    from OCP.BRep import BRep_Tool
+    from OCP.TopAbs import TopAbs_FACE, TopAbs_VERTEX
+    from OCP.TopExp import TopExp_Explorer
+
+    face_of, vertex_of, pnt = TopoDS.Face, TopoDS.Vertex, BRep_Tool.Pnt_s
+    faces, xyz, start = [], [], [0]
+    ex = TopExp_Explorer(shape, TopAbs_FACE)
+    while ex.More():
+        f = face_of(ex.Current())
+        ex.Next()
+        vx = TopExp_Explorer(f, TopAbs_VERTEX)
+        while vx.More():
+            xyz.append(pnt(vertex_of(vx.Current())).Coord())
+            vx.Next()
+        faces.append(f)
+        start.append(len(xyz))
+    return faces, np.array(xyz, float).reshape(-1, 3), np.array(start, dtype=np.intp)
+
+
+def per_face(values, start, reduce):
+    """``reduce`` (a ufunc: np.minimum, np.maximum) of ``values`` over each face's vertices in
+    the table of :func:`face_vertices`; NaN for a face without vertices."""
+    n = len(start) - 1
+    out = np.full(n, np.nan)
+    has = start[1:] > start[:-1]
+    if has.any():
+        out[has] = reduce.reduceat(values, start[:-1][has])
+    return out
+
+
+def normal_to_axis(face) -> bool:
+    """Whether ``face`` is a plane normal to the gear axis (an end face, a cap)."""
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+    from OCP.GeomAbs import GeomAbs_Plane
+
+    s = BRepAdaptor_Surface(face)
+    return s.GetType() == GeomAbs_Plane and abs(s.Plane().Axis().Direction().Z()) > 0.5
+
+
 def volume(shape: TopoDS_Shape) -> float:
     props = GProp_GProps()
     BRepGProp.VolumeProperties_s(shape, props)
