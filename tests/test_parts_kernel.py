@@ -145,3 +145,43 @@ def test_an_unknown_method_is_refused():
 
     with pytest.raises(ValueError, match="method 'quick'"):
         PC.check_sections(None, None, None, (1.0,), method="quick")
+
+
+# ---------------------------------------------------------------------------------------------
+# the tooth axis of an FS section
+
+
+def _tooth_arc(n: int, rng) -> np.ndarray:
+    """A convex tooth tip: a circle arc about (0, 0) from the right (x > 0) over +y to the left
+    (clockwise seen from +z), its vertices at random angles."""
+    a = np.sort(rng.uniform(-1.0, 1.0, n))[::-1] + math.pi / 2
+    return np.column_stack([np.cos(a), np.sin(a)]) * 2.0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_vertex_at_rounding_distance_from_the_axis_becomes_the_axis_vertex(seed):
+    """A tessellation vertex a rounding error away from the +y axis is moved onto it instead
+    of getting a second vertex beside it (a segment of 1e-15 mm has a direction of pure noise:
+    it turned the convex tip of a far-from-mesh tooth reflex, and a CS vertex 0.36 mm outside
+    the tooth read as 0.36 mm inside). The sides still meet at one vertex on the axis, every
+    corner of the convex tip stays convex, and the polyline is the same to 1e-9 mm."""
+    from gearcad.checks.part_sections import AXIS_SNAP, split_at_axis
+
+    rng = np.random.default_rng(seed)
+    for offset in (1e-16, -1e-16, 3e-15, -2e-13, 5e-11, 0.0):
+        line = _tooth_arc(41, rng)
+        k = int(np.argmin(np.abs(line[:, 0])))
+        line[k, 0] = offset                       # a vertex (almost) on the axis
+        out = split_at_axis(line)
+        seg = np.hypot(*np.diff(out, axis=0).T)
+        assert seg.min() > AXIS_SNAP
+        assert np.count_nonzero(out[:, 0] == 0.0) == 1
+        inner = corner_signs(out)[1:-1]
+        assert np.all(inner == inner[0]) and inner[0] != 0
+        moved = np.hypot(*(out[np.abs(out[:, 0]) > 0] - line[np.abs(line[:, 0]) > AXIS_SNAP]).T)
+        assert moved.max() == 0.0
+    # a crossing far from any vertex is inserted, as before
+    line = _tooth_arc(9, rng)
+    line = line[np.abs(line[:, 0]) > 0.05]
+    out = split_at_axis(line)
+    assert len(out) == len(line) + 1 and np.count_nonzero(out[:, 0] == 0.0) == 1
