@@ -36,7 +36,11 @@ def plot_history(path, evals, scores, feasible, title: str, pareto=None, names=N
     ax.set_xlabel("evaluations")
     ax.set_ylabel("objective (minimised)")
     ax.set_title(f"{title}: {int(ok.sum())} of {len(evals)} candidates feasible", fontsize=10)
-    ax.legend(fontsize=8)
+    if ok.any():
+        ax.legend(fontsize=8)
+    else:
+        ax.text(0.5, 0.5, "no feasible candidate", transform=ax.transAxes, ha="center",
+                va="center", fontsize=10, color="0.4")
     if pareto is not None:
         pts, front = (np.asarray(p, dtype=float).reshape(-1, 2) for p in pareto)
         ax2 = axes[0, 1]
