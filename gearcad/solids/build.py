@@ -166,11 +166,13 @@ def export_jobs(formats, parts, dims, analysis, tmp: Path, fine: float, coarse: 
         for name, body in bodies.items():
             jobs[f"{name}.stl"] = (lambda n=name, b=body: E.export_stl(b, tmp / f"{n}.stl",
                                                                       bands[n], fine, coarse))
-    if "dxf" in formats and "flexspline" in parts:
+    # the files drawn from the analysis alone go with the circular spline: in the split build
+    # that half is the shorter one
+    if "dxf" in formats and "circular_spline" in parts:
         jobs["profiles.dxf"] = lambda: E.export_dxf(analysis, tmp / "profiles.dxf")
-    if "drawing" in formats and "flexspline" in parts:
+    if "drawing" in formats and "circular_spline" in parts:
         jobs.update(drawing_jobs(analysis, dims, tmp))
-    if "cutting" in formats and "flexspline" in parts:
+    if "cutting" in formats and "circular_spline" in parts:
         jobs["cs_space_cut.dxf"] = lambda: E.export_cutting_dxf(analysis,
                                                                 tmp / "cs_space_cut.dxf")
         jobs["cs_flank_points.csv"] = lambda: E.export_flank_points(analysis,
@@ -489,8 +491,9 @@ FORKED_PARTS = ("circular_spline", "wave_generator")
 
 def split_build(analysis, dims, formats, tmp: Path, fine: float, coarse: float, say,
                 handover=None):
-    """The parts built and exported in two processes: the flexspline (and the DXF) here, the
-    circular spline and the wave generator in a forked child, which sends back its timings,
+    """The parts built and exported in two processes: the flexspline here, the circular spline
+    and the wave generator (and the files drawn from the analysis: DXF, drawings) in a forked
+    child, which sends back its timings,
     what design.json says of its parts and its progress lines. Returns (the parts built here,
     the solid records of all three, the outline checks, {file: seconds}, solids seconds).
     Each half hands its toothed part over as soon as it is built (:func:`hand_over`)."""
