@@ -109,3 +109,117 @@ def test_faces_that_are_not_strips_are_left_untouched():
     for solid in (Sphere(5), Cone(4, 1, 3)):
         faces = [(f.wrapped, TOL) for f in solid.faces()]
         assert strip_faces(faces, E.STL_ANGULAR_TOLERANCE) == set()
+
+
+# ----------------------------------------------------------------------------------------------
+# tori (the fillets of a revolved body)
+
+TOL_T = 1e-3         # the STL's body tolerance: the mesher itself is slow on tori finer
+
+def filleted_ring(rng, arc_deg: float):
+    """A revolved L-shaped section with all six corners filleted: five convex fillets (three
+    on the outer half of their torus, two on the inner half, where the surface is a saddle)
+    and one concave fillet in the reflex corner; ``arc_deg`` of revolution (360: the tori have
+    a seam)."""
+    from build123d import Axis, BuildSketch, Plane, Polygon, fillet, revolve
+
+    r0 = rng.uniform(6.0, 15.0)                  # inner radius of the section
+    w, h = rng.uniform(4.0, 8.0), rng.uniform(4.0, 8.0)
+    t = rng.uniform(1.5, 0.45 * min(w, h))       # leg thickness of the L
+    pts = [(r0, 0), (r0 + w, 0), (r0 + w, t), (r0 + t, t), (r0 + t, h), (r0, h)]
+    rf = rng.uniform(0.3, 0.45 * t)
+    with BuildSketch(Plane.XZ) as sk:
+        Polygon(*pts, align=None)
+        fillet(sk.vertices(), radius=rf)
+    return revolve(sk.sketch, Axis.Z, revolution_arc=arc_deg)
+
+
+def _torus_deviation(face, tri_pts):
+    """Distances of points to the exact torus of ``face`` (closed form about its axis)."""
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+
+    tor = BRepAdaptor_Surface(face, False).Torus()
+    ax = tor.Position()
+    o, z = np.array(ax.Location().Coord()), np.array(ax.Direction().Coord())
+    q = tri_pts - o
+    hz = q @ z
+    rr = np.linalg.norm(q - np.outer(hz, z), axis=1)
+    return np.abs(np.hypot(rr - tor.MajorRadius(), hz) - tor.MinorRadius())
+
+
+@pytest.mark.parametrize("seed,arc", [(1, 360.0), (2, 360.0), (3, 137.0)])
+def test_torus_grids_lie_on_the_torus_within_the_tolerance_and_stay_watertight(seed, arc,
+                                                                                tmp_path):
+    """Every torus face of a filleted ring (seamed or not, convex, saddle or concave) is a
+    grid: its nodes on the exact torus, every point of its triangles within the chord
+    tolerance of it (sampled at the corners, edge midpoints and inner points of each
+    triangle), most of the tolerance used somewhere; the mesher keeps the grids and meshes the
+    planes and cylinders onto their nodes: the STL is watertight with consistent winding and
+    its volume is the solid's to area x tolerance."""
+    import trimesh
+    from OCP.BRep import BRep_Tool
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+    from OCP.BRepTools import BRepTools
+    from OCP.GeomAbs import GeomAbs_Torus
+    from OCP.TopLoc import TopLoc_Location
+
+    from gearcad.solids.stl import _torus_grid, torus_faces
+
+    part = filleted_ring(random.Random(seed), arc)
+    assert part.is_valid
+    shape = part.wrapped
+    tori = [f.wrapped for f in part.faces()
+            if BRepAdaptor_Surface(f.wrapped, False).GetType() == GeomAbs_Torus]
+    assert len(tori) == 6
+    done = torus_faces(shape, TOL_T, E.STL_ANGULAR_TOLERANCE)
+    assert done == set(map(hash, tori))
+    BRepTools.Clean_s(shape)
+
+    path = tmp_path / "ring.stl"
+    E.export_stl(part, path, None, fine_tol=TOL_T, coarse_tol=TOL_T)
+    m = trimesh.load(path)
+    assert m.is_watertight and m.is_winding_consistent
+    assert abs(m.volume - part.volume) <= part.area * TOL_T
+    bary = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [.5, .5, 0], [0, .5, .5], [.5, 0, .5],
+                     [1 / 3, 1 / 3, 1 / 3], [.6, .2, .2], [.2, .6, .2], [.2, .2, .6]])
+    worst = 0.0
+    for f in tori:
+        t = BRep_Tool.Triangulation_s(f, TopLoc_Location())
+        assert t is not None and t.Deflection() == TOL_T
+        # the grid itself, kept by the mesher
+        assert t.NbTriangles() == len(_torus_grid(f, TOL_T, E.STL_ANGULAR_TOLERANCE)[1])
+        p = np.array([t.Node(i).Coord() for i in range(1, t.NbNodes() + 1)])
+        tri = np.array([t.Triangle(i).Get() for i in range(1, t.NbTriangles() + 1)]) - 1
+        assert _torus_deviation(f, p).max() < 1e-9
+        s = np.einsum("kw,twd->tkd", bary, p[tri]).reshape(-1, 3)
+        dev = _torus_deviation(f, s).max()
+        assert dev <= TOL_T * (1 + 1e-9)
+        worst = max(worst, dev)
+    assert worst > 0.3 * TOL_T
+
+
+def test_tori_not_bounded_by_their_parameter_rectangle_are_left_to_the_mesher(tmp_path):
+    """A whole torus (closed in both angles) and a torus face cut by a plane off its
+    parameter lines are not grids; the mesher meshes them and the STL is still closed."""
+    import trimesh
+    from build123d import Box, Torus
+
+    whole = Torus(10, 2)
+    assert torus_faces_done(whole) == set()
+    cut = Torus(10, 2) - Box(30, 30, 30).translate((15 + 4, 0, 0))
+    assert torus_faces_done(cut) == set()
+    for i, part in enumerate((whole, cut)):
+        path = tmp_path / f"t{i}.stl"
+        E.export_stl(part, path, None, fine_tol=TOL_T, coarse_tol=TOL_T)
+        m = trimesh.load(path)
+        assert m.is_watertight and abs(m.volume - part.volume) <= part.area * TOL_T
+
+
+def torus_faces_done(part):
+    from OCP.BRepTools import BRepTools
+
+    from gearcad.solids.stl import torus_faces
+
+    done = torus_faces(part.wrapped, TOL_T, E.STL_ANGULAR_TOLERANCE)
+    BRepTools.Clean_s(part.wrapped)
+    return done

@@ -133,7 +133,7 @@ def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
 
     from gearcad.solids.imports import pool_allowed
     from gearcad.solids.kernel import compound
-    from gearcad.solids.stl import strip_faces
+    from gearcad.solids.stl import strip_faces, torus_faces
 
     def params(deflection, algo, interior=True):
         p = IMeshTools_Parameters()
@@ -181,6 +181,8 @@ def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
         if ruled_rest:
             BRepMesh_IncrementalMesh(compound(ruled_rest), params(coarse, watson, False),
                                      Message_ProgressRange())
+        if strips:
+            torus_faces(shape, coarse, angular)
         BRepMesh_IncrementalMesh(shape, params(coarse, algo), Message_ProgressRange())
         if _all_faces_meshed(shape):
             for f in fine_ruled:

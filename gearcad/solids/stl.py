@@ -1,4 +1,4 @@
-"""Direct strips for the straight-swept faces of the STL tessellation.
+"""Direct strips for the straight-swept faces and grids for the tori of the STL tessellation.
 
 A face swept by a straight line along a circular arc (a cylinder face bounded by two arcs and
 two straight edges, as the CS flanks, tip and root are, or a surface of linear extrusion of an
@@ -14,6 +14,12 @@ The nodes of an edge are computed once and shared by every strip face that bound
 end nodes are the edge's vertices; the strips are stored on the shape (face triangulation and
 polygons on it) before the mesher runs on the remaining faces, which then take the edges'
 nodes as they are. The mesh stays watertight.
+
+A torus face bounded by the four sides of its parameter rectangle (the fillets of a revolved
+body: the FS's wall into its diaphragm) is a grid in its two angles (:func:`torus_faces`): rows
+of nodes on circles at uniform steps of the tube angle, each divided uniformly, with the two
+sagittas held to half the tolerance each. The mesher's own tessellation of such a face is
+about 1.4 times as many triangles, at many times the cost.
 
 A face of any other kind, or one whose boundary is not two arcs and two straight edges, is left
 to the mesher (:func:`gearcad.solids.export.mesh`).
@@ -307,4 +313,211 @@ def strip_faces(faces_tol, angular: float) -> set:
         if s is not None:
             _store(p, emap, *s, p.tol)
             done.add(hash(p.face))
+    return done
+
+
+# ----------------------------------------------------------------------------------------------
+# tori: a grid in their two angles
+
+def _torus_sides(face, u0, u1, v0, v1):
+    """The face's edge occurrences by side of its parameter rectangle: {side: (edge,
+    orientation, first, last)} with ``first``/``last`` the surface parameter (u on the sides
+    v = v0 'bottom' and v = v1 'top', v on u = u0 'left' and u = u1 'right') at the edge's
+    first and last parameter; None unless every occurrence's pcurve is a straight line along
+    one whole side and each side has exactly one."""
+    from OCP.BRep import BRep_Tool
+    from OCP.BRepAdaptor import BRepAdaptor_Curve2d
+    from OCP.GeomAbs import GeomAbs_Line
+    from OCP.TopAbs import TopAbs_EDGE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    eps = 1e-9
+    sides = {}
+    ex = TopExp_Explorer(face, TopAbs_EDGE)
+    while ex.More():
+        e = TopoDS.Edge(ex.Current())
+        ex.Next()
+        if BRep_Tool.Degenerated_s(e):
+            return None
+        c2 = BRepAdaptor_Curve2d(e, face)
+        if c2.GetType() != GeomAbs_Line:
+            return None
+        a, b = c2.Value(c2.FirstParameter()), c2.Value(c2.LastParameter())
+        (au, av), (bu, bv) = (a.X(), a.Y()), (b.X(), b.Y())
+        if abs(av - bv) < eps and abs(av - v0) < eps:
+            side, first, last, span = "bottom", au, bu, (u0, u1)
+        elif abs(av - bv) < eps and abs(av - v1) < eps:
+            side, first, last, span = "top", au, bu, (u0, u1)
+        elif abs(au - bu) < eps and abs(au - u0) < eps:
+            side, first, last, span = "left", av, bv, (v0, v1)
+        elif abs(au - bu) < eps and abs(au - u1) < eps:
+            side, first, last, span = "right", av, bv, (v0, v1)
+        else:
+            return None
+        if side in sides or abs(min(first, last) - span[0]) > eps \
+                or abs(max(first, last) - span[1]) > eps:
+            return None
+        sides[side] = (e, e.Orientation(), first, last)
+    return sides if len(sides) == 4 else None
+
+
+def _torus_grid(face, tol: float, angular: float):
+    """Triangulation of a torus face bounded by the four sides of its parameter rectangle:
+    (points, triangles 0-based, sides as :func:`_torus_sides`, node indices per side in
+    increasing surface parameter, seam), or None for any other face.
+
+    Rows at uniform v are circles divided uniformly in u: every node lies on the torus, and
+    the triangles of a grid cell deviate from it by at most the sagitta of the cell's u chord
+    on the largest circle plus that of its v chord on the tube circle (the normal curvature
+    along any direction lies between the principal ones), each held to half the tolerance."""
+    from OCP.BRep import BRep_Tool
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+    from OCP.BRepTools import BRepTools
+    from OCP.GeomAbs import GeomAbs_Torus
+    from OCP.TopExp import TopExp
+
+    if not face.Location().IsIdentity():
+        return None
+    s = BRepAdaptor_Surface(face, False)
+    if s.GetType() != GeomAbs_Torus:
+        return None
+    torus = s.Torus()
+    big, small = torus.MajorRadius(), torus.MinorRadius()
+    if not big > small > 0:
+        return None
+    u0, u1, v0, v1 = BRepTools.UVBounds_s(face)
+    sides = _torus_sides(face, u0, u1, v0, v1)
+    if sides is None:
+        return None
+    if sides["bottom"][0].IsSame(sides["top"][0]):
+        return None            # closed in v too (a whole torus): left to the mesher
+    seam = sides["left"][0].IsSame(sides["right"][0])
+    if seam and abs(u1 - u0 - 2 * math.pi) > 1e-9:
+        return None
+    # the largest circle of the face: at v = 0 (mod 2 pi) where that lies on it
+    k = math.ceil(v0 / (2 * math.pi) - 1e-12)
+    cos_max = 1.0 if 2 * math.pi * k <= v1 + 1e-12 else max(math.cos(v0), math.cos(v1))
+    nu = arc_segments(big + small * cos_max, u1 - u0, 0.5 * tol, angular)
+    nv = arc_segments(small, v1 - v0, 0.5 * tol, angular)
+    ax = torus.Position()
+    o, xd, yd, zd = ax.Location(), ax.XDirection(), ax.YDirection(), ax.Direction()
+    o = np.array([o.X(), o.Y(), o.Z()])
+    xd, yd, zd = (np.array([d.X(), d.Y(), d.Z()]) for d in (xd, yd, zd))
+    u = u0 + (u1 - u0) * np.arange(nu + 1) / nu
+    v = v0 + (v1 - v0) * np.arange(nv + 1) / nv
+    u[-1], v[-1] = u1, v1
+    rho = big + small * np.cos(v)
+    ring = np.cos(u)[:, None] * xd + np.sin(u)[:, None] * yd          # (nu+1, 3)
+    pts = (o + rho[:, None, None] * ring[None] + (small * np.sin(v))[:, None, None] * zd)
+    if seam:
+        pts[:, -1] = pts[:, 0]
+    # the corners are the vertices' points (the mesher's neighbours end their edges there)
+    corner = {("bottom", 0): (0, 0), ("bottom", 1): (0, nu), ("top", 0): (nv, 0),
+              ("top", 1): (nv, nu)}
+    for side in ("bottom", "top"):
+        e, _, first, last = sides[side]
+        for end, vx in ((first, TopExp.FirstVertex_s(e)), (last, TopExp.LastVertex_s(e))):
+            p = BRep_Tool.Pnt_s(vx)
+            jj, kk = corner[(side, int(abs(end - u1) < abs(end - u0)))]
+            pts[jj, kk] = (p.X(), p.Y(), p.Z())
+            if seam:
+                pts[jj, nu - kk] = (p.X(), p.Y(), p.Z())
+    pts = pts.reshape(-1, 3)
+    idx = np.arange((nv + 1) * (nu + 1)).reshape(nv + 1, nu + 1)
+    a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
+    c, d = idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
+    # (u, v) counter-clockwise: the triangles follow the natural normal Su x Sv
+    tri = np.concatenate([np.column_stack([a, b, d]), np.column_stack([a, d, c])])
+    nodes = {"bottom": idx[0], "top": idx[-1], "left": idx[:, 0], "right": idx[:, -1]}
+    return pts, tri, sides, nodes, seam, (u, v)
+
+
+def _side_polygon(side_info, nodes, grid_params):
+    """(node indices, edge parameters) of one side's edge, in the order of its parameter."""
+    from OCP.BRep import BRep_Tool
+
+    e, _, first, last = side_info
+    t0, t1 = BRep_Tool.Range_s(e)
+    s = (grid_params - first) / (last - first)
+    order = np.argsort(s, kind="stable")
+    par = t0 + (t1 - t0) * s[order]
+    par[0], par[-1] = t0, t1
+    return nodes[order], par
+
+
+def torus_faces(shape, tol: float, angular: float) -> set:
+    """Triangulate, in place, the torus faces of ``shape`` bounded by the four sides of their
+    parameter rectangle (the fillets of a revolved body) as grids in their two angles, with
+    a chord tolerance ``tol`` (:func:`_torus_grid`); returns the hashes of the faces done. A
+    torus is left to the mesher where a neighbouring face already has a triangulation or is
+    another torus (its edge's nodes would have to agree with that face's). The faces left are
+    meshed afterwards and take the shared edges' nodes from these polygons."""
+    from OCP.BRep import BRep_Builder, BRep_Tool
+    from OCP.gp import gp_Pnt
+    from OCP.Poly import Poly_PolygonOnTriangulation, Poly_Triangle, Poly_Triangulation
+    from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_REVERSED
+    from OCP.TopExp import TopExp, TopExp_Explorer
+    from OCP.TopLoc import TopLoc_Location
+    from OCP.TopoDS import TopoDS
+
+    from gearcad.solids.kernel import ShapeOwners
+
+    grids = []
+    ex = TopExp_Explorer(shape, TopAbs_FACE)
+    while ex.More():
+        f = TopoDS.Face(ex.Current())
+        ex.Next()
+        g = _torus_grid(f, tol, angular)
+        if g is not None:
+            grids.append((f, g))
+    if not grids:
+        return set()
+    ancestors = ShapeOwners()
+    TopExp.MapShapesAndAncestors_s(shape, TopAbs_EDGE, TopAbs_FACE, ancestors)
+    tori = [f for f, _ in grids]
+    loc = TopLoc_Location()
+    bld = BRep_Builder()
+    done = set()
+    for f, (pts, tri, sides, nodes, seam, (u, v)) in grids:
+        lonely = True
+        for e, *_ in sides.values():
+            for other in ancestors.FindFromKey(e):
+                if other.IsSame(f):
+                    continue
+                if any(other.IsSame(t) for t in tori) \
+                        or BRep_Tool.Triangulation_s(TopoDS.Face(other), loc) is not None:
+                    lonely = False
+        if not lonely:
+            continue
+        n, m = len(pts), len(tri)
+        t = Poly_Triangulation(n, m, False)
+        x, y, z = pts.T.tolist()
+        deque(map(t.SetNode, range(1, n + 1), map(gp_Pnt, x, y, z)), 0)
+        a, b, c = (tri + 1).T.tolist()
+        deque(map(t.SetTriangle, range(1, m + 1), map(Poly_Triangle, a, b, c)), 0)
+        t.Deflection(tol)
+        bld.UpdateFace(f, t)
+
+        def polygon(side):
+            idx, par = _side_polygon(sides[side], nodes[side],
+                                     u if side in ("bottom", "top") else v)
+            pol = Poly_PolygonOnTriangulation(len(idx), True)
+            k = range(1, len(idx) + 1)
+            deque(map(pol.SetNode, k, (idx + 1).tolist()), 0)
+            deque(map(pol.SetParameter, k, par.tolist()), 0)
+            pol.Deflection(tol)
+            return pol
+
+        for side in ("bottom", "top"):
+            bld.UpdateEdge(sides[side][0], polygon(side), t, loc)
+        if seam:
+            # a closed edge: its polygon for the forward occurrence first
+            left, right = polygon("left"), polygon("right")
+            fwd, rev = (left, right) if sides["left"][1] != TopAbs_REVERSED else (right, left)
+            bld.UpdateEdge(sides["left"][0], fwd, rev, t, loc)
+        else:
+            for side in ("left", "right"):
+                bld.UpdateEdge(sides[side][0], polygon(side), t, loc)
+        done.add(hash(f))
     return done
