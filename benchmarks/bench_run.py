@@ -1,6 +1,7 @@
 """Benchmark of the main job (``gearcad run``) on the reference design.
 
     python benchmarks/bench_run.py [--repeat 3] [--before CHECKOUT] [--quick] [--json FILE]
+                                   [--template PATH]
 
 1. Stages of the main job, in this process: the analysis, each solid, STEP, STL, DXF, the 2D
    sweep, coning sections, the 3D check and the report; where the earlier path still exists it
@@ -381,6 +382,7 @@ def _processes_only(design, repeat: int, args) -> int:
 
 
 def main(argv=None) -> int:
+    global REFERENCE
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--before", type=Path, default=None,
@@ -390,7 +392,10 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path, default=None, help="write the numbers as JSON")
     ap.add_argument("--processes-only", action="store_true",
                     help="only the whole processes and the cold analysis")
+    ap.add_argument("--template", type=Path, default=REFERENCE,
+                    help="the design to time (default: the published one)")
     args = ap.parse_args(argv)
+    REFERENCE = args.template.resolve()
     repeat = 1 if args.quick else args.repeat
 
     from gearcad.core.analysis import analyze
