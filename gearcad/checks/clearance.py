@@ -642,17 +642,22 @@ def _candidate_points(ends, arc_c, arc_r, arc_sd, arc_ed, arc_sg, cen, nor, line
 _KERNEL: dict = {}
 
 
-def _candidate_kernel():
-    """:func:`_candidate_points` compiled by numba, or None where the compiled kernels are
+def _compiled(key: str, fun):
+    """``fun`` compiled by numba (once, cached on disk), or None where the compiled kernels are
     off (:func:`gearcad.core.kernels.compiled`: numba missing or ``GEARCAD_PURE``)."""
-    if "k" not in _KERNEL:
-        fun = None
+    if key not in _KERNEL:
+        out = None
         if kernels.compiled() is not None:
             import numba
 
-            fun = numba.njit(cache=True, nogil=True, error_model="numpy")(_candidate_points)
-        _KERNEL["k"] = fun
-    return _KERNEL["k"]
+            out = numba.njit(cache=True, nogil=True, error_model="numpy")(fun)
+        _KERNEL[key] = out
+    return _KERNEL[key]
+
+
+def _candidate_kernel():
+    """:func:`_candidate_points` compiled (:func:`_compiled`), or None."""
+    return _compiled("k", _candidate_points)
 
 
 def _compiled_candidates(kernel, pose: Pose, fs: _FSPieces, frame: "PoseFrame"):
@@ -739,15 +744,8 @@ def _arc_arrays(fs: _FSPieces, M: int):
 
 
 def _corner_kernel():
-    """:func:`_corner_distances` compiled by numba, or None (:func:`_candidate_kernel`)."""
-    if "c" not in _KERNEL:
-        fun = None
-        if kernels.compiled() is not None:
-            import numba
-
-            fun = numba.njit(cache=True, nogil=True, error_model="numpy")(_corner_distances)
-        _KERNEL["c"] = fun
-    return _KERNEL["c"]
+    """:func:`_corner_distances` compiled (:func:`_compiled`), or None."""
+    return _compiled("c", _corner_distances)
 
 
 def _compiled_corners(kernel, q, fs: _FSPieces, rim: RimArcs, profile) -> np.ndarray:

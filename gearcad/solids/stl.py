@@ -262,15 +262,13 @@ def _strip(plan, emap, arcs: _Arcs):
     return pts, tri, polys
 
 
-def _store(plan, emap, pts, tri, polys, tol):
-    """Put the strip on the shape: the face's triangulation and the polygons of its edges."""
-    from OCP.BRep import BRep_Builder
+def _triangulation(pts, tri, tol: float):
+    """A ``Poly_Triangulation`` of the points (n, 3) and 0-based triangles (m, 3), its
+    deflection ``tol``. The calls are mapped over the columns (no Python loop per node: this
+    is most of the strips' time)."""
     from OCP.gp import gp_Pnt
-    from OCP.Poly import Poly_PolygonOnTriangulation, Poly_Triangle, Poly_Triangulation
-    from OCP.TopLoc import TopLoc_Location
+    from OCP.Poly import Poly_Triangle, Poly_Triangulation
 
-    # the calls are mapped over the columns (no Python loop per node: this is most of the
-    # strips' time)
     n, m = len(pts), len(tri)
     t = Poly_Triangulation(n, m, False)
     x, y, z = pts.T.tolist()
@@ -278,16 +276,32 @@ def _store(plan, emap, pts, tri, polys, tol):
     a, b, c = (tri + 1).T.tolist()
     deque(map(t.SetTriangle, range(1, m + 1), map(Poly_Triangle, a, b, c)), 0)
     t.Deflection(tol)
+    return t
+
+
+def _polygon(idx, par, tol: float):
+    """A ``Poly_PolygonOnTriangulation`` of 0-based node indices and their edge parameters."""
+    from OCP.Poly import Poly_PolygonOnTriangulation
+
+    k = range(1, len(idx) + 1)
+    pol = Poly_PolygonOnTriangulation(len(idx), True)
+    deque(map(pol.SetNode, k, (np.asarray(idx) + 1).tolist()), 0)
+    deque(map(pol.SetParameter, k, np.asarray(par, float).tolist()), 0)
+    pol.Deflection(tol)
+    return pol
+
+
+def _store(plan, emap, pts, tri, polys, tol):
+    """Put the strip on the shape: the face's triangulation and the polygons of its edges."""
+    from OCP.BRep import BRep_Builder
+    from OCP.TopLoc import TopLoc_Location
+
+    t = _triangulation(pts, tri, tol)
     bld = BRep_Builder()
     bld.UpdateFace(plan.face, t)
     loc = TopLoc_Location()
     for ei, (idx, par) in polys.items():
-        k = range(1, len(idx) + 1)
-        pol = Poly_PolygonOnTriangulation(len(idx), True)
-        deque(map(pol.SetNode, k, (idx + 1).tolist()), 0)
-        deque(map(pol.SetParameter, k, par.tolist()), 0)
-        pol.Deflection(tol)
-        bld.UpdateEdge(emap.FindKey(ei), pol, t, loc)
+        bld.UpdateEdge(emap.FindKey(ei), _polygon(idx, par, tol), t, loc)
 
 
 def strip_faces(faces_tol, angular: float) -> set:
@@ -454,8 +468,6 @@ def torus_faces(shape, tol: float, angular: float) -> set:
     another torus (its edge's nodes would have to agree with that face's). The faces left are
     meshed afterwards and take the shared edges' nodes from these polygons."""
     from OCP.BRep import BRep_Builder, BRep_Tool
-    from OCP.gp import gp_Pnt
-    from OCP.Poly import Poly_PolygonOnTriangulation, Poly_Triangle, Poly_Triangulation
     from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_REVERSED
     from OCP.TopExp import TopExp, TopExp_Explorer
     from OCP.TopLoc import TopLoc_Location
@@ -490,24 +502,12 @@ def torus_faces(shape, tol: float, angular: float) -> set:
                     lonely = False
         if not lonely:
             continue
-        n, m = len(pts), len(tri)
-        t = Poly_Triangulation(n, m, False)
-        x, y, z = pts.T.tolist()
-        deque(map(t.SetNode, range(1, n + 1), map(gp_Pnt, x, y, z)), 0)
-        a, b, c = (tri + 1).T.tolist()
-        deque(map(t.SetTriangle, range(1, m + 1), map(Poly_Triangle, a, b, c)), 0)
-        t.Deflection(tol)
+        t = _triangulation(pts, tri, tol)
         bld.UpdateFace(f, t)
 
         def polygon(side):
-            idx, par = _side_polygon(sides[side], nodes[side],
-                                     u if side in ("bottom", "top") else v)
-            pol = Poly_PolygonOnTriangulation(len(idx), True)
-            k = range(1, len(idx) + 1)
-            deque(map(pol.SetNode, k, (idx + 1).tolist()), 0)
-            deque(map(pol.SetParameter, k, par.tolist()), 0)
-            pol.Deflection(tol)
-            return pol
+            return _polygon(*_side_polygon(sides[side], nodes[side],
+                                           u if side in ("bottom", "top") else v), tol)
 
         for side in ("bottom", "top"):
             bld.UpdateEdge(sides[side][0], polygon(side), t, loc)
