@@ -223,3 +223,33 @@ def torus_faces_done(part):
     done = torus_faces(part.wrapped, TOL_T, E.STL_ANGULAR_TOLERANCE)
     BRepTools.Clean_s(part.wrapped)
     return done
+
+
+def test_face_table_is_made_once_per_shape_and_is_the_faces_vertices():
+    """The table of faces and vertex points (solids.kernel.face_vertices) against each face's
+    own vertices; asked again for the same shape it is the same table, read-only; the shape
+    placed elsewhere (the same faces under another location) gets its own."""
+    from build123d import Location
+    from OCP.BRep import BRep_Tool
+    from OCP.TopAbs import TopAbs_VERTEX
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    from gearcad.solids.kernel import face_vertices
+
+    part = notched_disc(0.0)
+    faces, pts, start = table = face_vertices(part.wrapped)
+    assert len(faces) == len(part.faces())
+    for k, f in enumerate(faces):
+        ex, own = TopExp_Explorer(f, TopAbs_VERTEX), []
+        while ex.More():
+            own.append(BRep_Tool.Pnt_s(TopoDS.Vertex(ex.Current())).Coord())
+            ex.Next()
+        assert np.array_equal(pts[start[k]:start[k + 1]], np.array(own).reshape(-1, 3))
+    assert face_vertices(part.wrapped) is table
+    with pytest.raises(ValueError):
+        pts[0, 0] = 1.0
+    moved = part.moved(Location((5, 0, 0)))        # the same faces, placed elsewhere
+    other = face_vertices(moved.wrapped)
+    assert other is not table
+    assert np.allclose(other[1], pts + [5, 0, 0])

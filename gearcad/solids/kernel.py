@@ -266,11 +266,26 @@ def single_solid(shape, what: str):
     return solids[0]
 
 
+#: the tables of :func:`face_vertices` of the last shapes asked for: [(shape, table)]
+_FACE_TABLES: list = []
+
+
 def face_vertices(shape):
     """Every face of ``shape`` with the points of its vertices, in one table: (faces, points
     (n, 3) array, start) where the vertices of ``faces[k]`` are ``points[start[k]:start[k +
     1]]`` (a face without vertices has none). The filters that pick faces by where their
-    vertices lie work on the whole table at once."""
+    vertices lie work on the whole table at once. The table of the same shape (the mesh check's
+    window and the STL's tooth faces of one part) is made once."""
+    for known, table in _FACE_TABLES:
+        if known.IsEqual(shape):
+            return table
+    table = _face_table(shape)
+    _FACE_TABLES.insert(0, (shape, table))
+    del _FACE_TABLES[4:]
+    return table
+
+
+def _face_table(shape):
     from OCP.BRep import BRep_Tool
     from OCP.TopAbs import TopAbs_FACE, TopAbs_VERTEX
     from OCP.TopExp import TopExp_Explorer
@@ -287,7 +302,10 @@ def face_vertices(shape):
             vx.Next()
         faces.append(f)
         start.append(len(xyz))
-    return faces, np.array(xyz, float).reshape(-1, 3), np.array(start, dtype=np.intp)
+    pts, start = np.array(xyz, float).reshape(-1, 3), np.array(start, dtype=np.intp)
+    pts.setflags(write=False)       # shared by every caller of the same shape
+    start.setflags(write=False)
+    return faces, pts, start
 
 
 def per_face(values, start, reduce):
