@@ -84,19 +84,28 @@ def test_a_failed_build_leaves_no_report(reference_design, tmp_path, monkeypatch
     assert not [p for p in tmp_path.rglob("*") if "tmp" in p.name or p.name.startswith(".")]
 
 
-def test_parts_built_in_two_processes_give_the_same_files(tmp_path):
+def test_parts_built_in_two_processes_give_the_same_files(tmp_path, monkeypatch):
+    """The split build writes what the sequential one writes; its assembly is composed by the
+    second half (the first half's way to it is made to fail here)."""
     from designs import corner_designs
     from gearcad.core.analysis import analyze
-    from gearcad.solids.build import build_all
+    from gearcad.solids import build as B
     from test_speed_paths import _step_text
+
+    def not_here(*_):
+        raise AssertionError("the assembly was not composed by the second half")
 
     design = corner_designs()[7]
     a = analyze(design)
     out = {}
     for parallel in (True, False):
         d = tmp_path / str(parallel) / design.name
-        build_all(design, a, d, formats=("step", "stl", "dxf"), progress=None,
-                  parallel=parallel)
+        if parallel:
+            monkeypatch.setattr(B, "write_assembly_step", not_here)
+        else:
+            monkeypatch.undo()
+        B.build_all(design, a, d, formats=("step", "stl", "dxf"), progress=None,
+                    parallel=parallel)
         out[parallel] = d
     names = _tree(out[True])
     assert names == _tree(out[False])

@@ -409,9 +409,11 @@ def build_all(design, analysis, out_dir, formats=DEFAULT_FORMATS, stl_tolerance=
 
     With ``parallel`` (and where the platform forks) the work is shared with a forked process:
     the parts not yet built are built in two halves, the flexspline here and the circular
-    spline and wave generator there, each half writing its own exports (:func:`split_build`);
-    parts already built share their exports (:func:`run_jobs`). The assembly is composed from
-    the part files once both halves are done. The files are the same either way.
+    spline and wave generator there, each half writing its own exports (:func:`split_build`;
+    the second half also composes the assembly from the part files as soon as the
+    flexspline's is written); parts already built share their exports (:func:`run_jobs`), and
+    the assembly is composed from the part files once they are done. The files are the same
+    either way.
 
     ``handover``: a :class:`Handover` (or a folder) where each toothed part is handed over as
     soon as it is built (:func:`hand_over`), for the mesh check of the built parts running
@@ -446,7 +448,7 @@ def build_all(design, analysis, out_dir, formats=DEFAULT_FORMATS, stl_tolerance=
             seconds = run_jobs(export_jobs(formats, parts, dims, analysis, tmp, fine, coarse),
                                parallel)
             solids = solid_records(parts)
-        if "step" in formats:
+        if "step" in formats and "assembly.step" not in seconds:
             seconds["assembly.step"] = write_assembly_step(parts, tmp)
         for fmt, label in (("step", "STEP: 3 parts + assembly"),
                            ("stl", f"STL: flank tolerance {fine:g} mm, body {coarse:g} mm"),
@@ -492,8 +494,9 @@ FORKED_PARTS = ("circular_spline", "wave_generator")
 def split_build(analysis, dims, formats, tmp: Path, fine: float, coarse: float, say,
                 handover=None):
     """The parts built and exported in two processes: the flexspline here, the circular spline
-    and the wave generator (and the files drawn from the analysis: DXF, drawings) in a forked
-    child, which sends back its timings,
+    and the wave generator (and the files drawn from the analysis: DXF, drawings; and the
+    assembly, composed once the flexspline's STEP file is written) in a forked child, which
+    sends back its timings,
     what design.json says of its parts and its progress lines. Returns (the parts built here,
     the solid records of all three, the outline checks, {file: seconds}, solids seconds).
     Each half hands its toothed part over as soon as it is built (:func:`hand_over`)."""
@@ -517,6 +520,35 @@ def split_build(analysis, dims, formats, tmp: Path, fine: float, coarse: float, 
     return mine, solids, checks, seconds, max(t_mine, t_theirs)
 
 
+#: seconds between looks for the flexspline's STEP file (:func:`_assembly_when_ready`)
+POLL = 0.02
+
+
+def _assembly_when_ready(tmp: Path) -> dict:
+    """In the circular spline's half of the split build, once its own files are written:
+    compose ``assembly.step`` as soon as the flexspline's file is in place (the other half
+    writes it, atomically, before its STL), so that the composition runs beside that STL
+    instead of after it. Returns {"assembly.step": seconds}, or {} where the file is not
+    composed here (the other half has ended, or the part files are not in the layout the
+    composition reads): :func:`build_all` then writes it as before."""
+    from gearcad.solids import export as E
+    from gearcad.solids.step_assembly import LayoutError, write_assembly
+
+    parent = os.getppid()
+    fs = tmp / "flexspline.step"
+    while not fs.is_file():
+        if os.getppid() != parent or not tmp.is_dir():
+            return {}
+        time.sleep(POLL)
+    t = time.perf_counter()
+    try:
+        write_assembly([tmp / f"{n}.step" for n in PART_NAMES], tmp / "assembly.step",
+                       E.ASSEMBLY_NAME)
+    except LayoutError:
+        return {}
+    return {"assembly.step": time.perf_counter() - t}
+
+
 def _child_parts(conn, analysis, dims, formats, tmp, fine, coarse, handover=None):
     from gearcad.solids.parts import build_parts
 
@@ -527,6 +559,8 @@ def _child_parts(conn, analysis, dims, formats, tmp, fine, coarse, handover=None
         t_parts = time.perf_counter() - t
         hand_over(handover, parts, analysis)
         seconds = _timed(export_jobs(formats, parts, dims, analysis, tmp, fine, coarse))
+        if "step" in formats:
+            seconds.update(_assembly_when_ready(Path(tmp)))
         conn.send(("ok", (lines, seconds, solid_records(parts), outline_checks(parts),
                           t_parts)))
     except BaseException as exc:  # noqa: BLE001 - raised again in the parent
