@@ -116,7 +116,7 @@ def test_parts_built_in_two_processes_give_the_same_files(tmp_path, monkeypatch)
             assert _without_timings(out[True] / n) == _without_timings(out[False] / n)
         elif n.endswith(".step"):
             assert _step_text(x) == _step_text(y), n
-        elif n.endswith(".stl"):
+        elif n.endswith((".stl", ".dxf")):
             assert x == y, n
 
 

@@ -145,3 +145,32 @@ def test_flank_points_csv(built, exact_analysis):
     assert np.allclose(np.hypot(rows[:, 2], rows[:, 3]), 1.0)
     # normals out of the material, into the space (smaller x on the right flank)
     assert (rows[:, 2] < 0).all()
+
+
+def test_dxf_files_are_the_same_each_time_and_dated_as_the_step_files(built, exact_analysis,
+                                                                      tmp_path):
+    """Written again from the same analysis, the DXF files (drawings, wire-EDM contour,
+    profiles) are the same to the byte: fixed dates (2000-01-01, as in the STEP files) and
+    GUIDs; and ezdxf's own setting is left as it was."""
+    import ezdxf
+
+    from gearcad.solids.build import drawing_jobs
+    from gearcad.solids.dims import part_dims
+
+    out, _ = built
+    before = ezdxf.options.write_fixed_meta_data_for_testing
+    E.export_cutting_dxf(exact_analysis, tmp_path / "cs_space_cut.dxf")
+    jobs = drawing_jobs(exact_analysis, part_dims(exact_analysis.design, exact_analysis),
+                        tmp_path)
+    for name in ("flexspline_drawing.dxf", "circular_spline_drawing.dxf"):
+        jobs[name]()
+    for name in ("cs_space_cut.dxf", "flexspline_drawing.dxf", "circular_spline_drawing.dxf"):
+        assert (tmp_path / name).read_bytes() == (out / name).read_bytes(), name
+    E.export_dxf(exact_analysis, tmp_path / "a.dxf")
+    E.export_dxf(exact_analysis, tmp_path / "b.dxf")
+    assert (tmp_path / "a.dxf").read_bytes() == (tmp_path / "b.dxf").read_bytes()
+    text = (tmp_path / "a.dxf").read_text()
+    for var in ("$TDCREATE", "$TDUPDATE"):
+        # ezdxf's Julian date of 2000-01-01 00:00
+        assert f"{var}\n 40\n2451545.0\n" in text, var
+    assert ezdxf.options.write_fixed_meta_data_for_testing == before

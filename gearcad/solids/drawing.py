@@ -212,6 +212,6 @@ def write_drawing_dxf(analysis, dims, data: dict, part: str, path) -> Path:
                                          "dimtp": d[key]["tolerance_mm"],
                                          "dimtm": d[key]["tolerance_mm"], "dimtol": 1},
                                dxfattribs=attrs).render()
-    with atomic_path(path) as tmp:
-        doc.saveas(tmp)
-    return Path(path)
+    from gearcad.solids.export import save_dxf
+
+    return save_dxf(doc, path)

@@ -360,8 +360,25 @@ def export_dxf(analysis, path) -> Path:
     for name, pieces in layers.items():
         doc.layers.add(name, color=colors[name])
         _add_chain(msp, pieces, name)
-    with atomic_path(path) as tmp:
-        doc.saveas(tmp)
+    return save_dxf(doc, path)
+
+
+def save_dxf(doc, path) -> Path:
+    """Write an ezdxf document atomically with fixed metadata (the dates 2000-01-01, constant
+    GUIDs), as the STEP files carry a fixed time stamp: the same design writes the same
+    file."""
+    import ezdxf
+    from ezdxf.document import ezdxf_marker_string
+
+    fixed = ezdxf.options.write_fixed_meta_data_for_testing
+    ezdxf.options.write_fixed_meta_data_for_testing = True
+    try:
+        # the marker ezdxf put in when the document was made carries that moment
+        doc.ezdxf_metadata()["CREATED_BY_EZDXF"] = ezdxf_marker_string()
+        with atomic_path(path) as tmp:
+            doc.saveas(tmp)
+    finally:
+        ezdxf.options.write_fixed_meta_data_for_testing = fixed
     return Path(path)
 
 
@@ -476,9 +493,7 @@ def export_cutting_dxf(analysis, path, wire_offset: float = 0.0) -> Path:
     for i, (name, prims) in enumerate(layers.items()):
         doc.layers.add(name, color=[1, 5][i])
         _add_chain(msp, [Piece(p, False) for p in prims], name)
-    with atomic_path(path) as tmp:
-        doc.saveas(tmp)
-    return Path(path)
+    return save_dxf(doc, path)
 
 
 def export_flank_points(analysis, path) -> Path:
