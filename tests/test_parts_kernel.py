@@ -165,7 +165,7 @@ def test_a_vertex_at_rounding_distance_from_the_axis_becomes_the_axis_vertex(see
     it turned the convex tip of a far-from-mesh tooth reflex, and a CS vertex 0.36 mm outside
     the tooth read as 0.36 mm inside). The sides still meet at one vertex on the axis, every
     corner of the convex tip stays convex, and the polyline is the same to 1e-9 mm."""
-    from gearcad.checks.part_sections import AXIS_SNAP, split_at_axis
+    from gearcad.checks.part_sections import SAME_POINT, split_at_axis
 
     rng = np.random.default_rng(seed)
     for offset in (1e-16, -1e-16, 3e-15, -2e-13, 5e-11, 0.0):
@@ -174,11 +174,11 @@ def test_a_vertex_at_rounding_distance_from_the_axis_becomes_the_axis_vertex(see
         line[k, 0] = offset                       # a vertex (almost) on the axis
         out = split_at_axis(line)
         seg = np.hypot(*np.diff(out, axis=0).T)
-        assert seg.min() > AXIS_SNAP
+        assert seg.min() > SAME_POINT
         assert np.count_nonzero(out[:, 0] == 0.0) == 1
         inner = corner_signs(out)[1:-1]
         assert np.all(inner == inner[0]) and inner[0] != 0
-        moved = np.hypot(*(out[np.abs(out[:, 0]) > 0] - line[np.abs(line[:, 0]) > AXIS_SNAP]).T)
+        moved = np.hypot(*(out[np.abs(out[:, 0]) > 0] - line[np.abs(line[:, 0]) > SAME_POINT]).T)
         assert moved.max() == 0.0
     # a crossing far from any vertex is inserted, as before
     line = _tooth_arc(9, rng)

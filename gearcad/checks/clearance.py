@@ -589,75 +589,12 @@ class PoseFrame:
                          self.cos[i], self.sin[i])
 
 
-def _candidate_points(ends, arc_c, arc_r, arc_sd, arc_ed, arc_sg, cen, nor, line_a, line_d,
-                      line_l2, cos, sin, ox, oy, idx, x2, y2):
-    """The loop of :meth:`ClearanceEngine._candidates` and the S1 -> S2 transform of
-    :meth:`ClearanceEngine.side_clearance`, one pose at a time, with the same arithmetic in
-    the same order (the same points to the bit): every end point, the points of each FS arc
-    on the directions to the CS circle centres and along the CS line normals (both senses,
-    where abreast of the arc), the feet of the perpendiculars from the centres on the FS
-    lines. Writes pose index and S2 point of each candidate; returns their number."""
-    k = 0
-    for m in range(cos.shape[0]):
-        c, s, o0, o1 = cos[m], sin[m], ox[m], oy[m]
-        for e in range(ends.shape[0]):
-            q0, q1 = ends[e, m, 0], ends[e, m, 1]
-            idx[k] = m
-            x2[k] = q0 * c + q1 * s + o0
-            y2[k] = -q0 * s + q1 * c + o1
-            k += 1
-        for a in range(arc_r.shape[0]):
-            cx0, cy0, ra, sg = arc_c[a, m, 0], arc_c[a, m, 1], arc_r[a, m], arc_sg[a]
-            sdx, sdy, edx, edy = arc_sd[a, m, 0], arc_sd[a, m, 1], arc_ed[a, m, 0], arc_ed[a, m, 1]
-            for j in range(cen.shape[0] + nor.shape[0]):
-                if j < cen.shape[0]:
-                    vx, vy = cen[j, 0, m] - cx0, cen[j, 1, m] - cy0
-                    n = np.sqrt(vx * vx + vy * vy)
-                    dx, dy = vx / n, vy / n
-                else:
-                    dx, dy = nor[j - cen.shape[0], 0, m], nor[j - cen.shape[0], 1, m]
-                ts = sg * (sdx * dy - sdy * dx)
-                te = sg * (dx * edy - dy * edx)
-                for sign in (1.0, -1.0):
-                    if (sign > 0 and ts >= 0 and te >= 0) or (sign < 0 and ts <= 0 and te <= 0):
-                        q0, q1 = cx0 + ra * (sign * dx), cy0 + ra * (sign * dy)
-                        idx[k] = m
-                        x2[k] = q0 * c + q1 * s + o0
-                        y2[k] = -q0 * s + q1 * c + o1
-                        k += 1
-        for li in range(line_l2.shape[0]):
-            a0, a1, d0, d1, l2 = line_a[li, 0], line_a[li, 1], line_d[li, 0], line_d[li, 1], \
-                line_l2[li]
-            for j in range(cen.shape[0]):
-                u = ((cen[j, 0, m] - a0) * d0 + (cen[j, 1, m] - a1) * d1) / l2
-                if u > 0 and u < 1:
-                    q0, q1 = a0 + u * d0, a1 + u * d1
-                    idx[k] = m
-                    x2[k] = q0 * c + q1 * s + o0
-                    y2[k] = -q0 * s + q1 * c + o1
-                    k += 1
-    return k
-
-
-_KERNEL: dict = {}
-
-
-def _compiled(key: str, fun):
-    """``fun`` compiled by numba (once, cached on disk), or None where the compiled kernels are
-    off (:func:`gearcad.core.kernels.compiled`: numba missing or ``GEARCAD_PURE``)."""
-    if key not in _KERNEL:
-        out = None
-        if kernels.compiled() is not None:
-            import numba
-
-            out = numba.njit(cache=True, nogil=True, error_model="numpy")(fun)
-        _KERNEL[key] = out
-    return _KERNEL[key]
-
-
 def _candidate_kernel():
-    """:func:`_candidate_points` compiled (:func:`_compiled`), or None."""
-    return _compiled("k", _candidate_points)
+    """:func:`gearcad.core.kernels._candidate_points` compiled, or None where the compiled
+    kernels are off (:func:`gearcad.core.kernels.compiled`: numba missing or
+    ``GEARCAD_PURE``)."""
+    ns = kernels.compiled()
+    return None if ns is None else ns._candidate_points
 
 
 def _compiled_candidates(kernel, pose: Pose, fs: _FSPieces, frame: "PoseFrame"):
@@ -684,53 +621,6 @@ def _compiled_candidates(kernel, pose: Pose, fs: _FSPieces, frame: "PoseFrame"):
     return idx[:k], x2[:k], y2[:k]
 
 
-def _corner_distances(q, xm, line_a, line_b, arc_c, arc_r, arc_sd, arc_ed, arc_sg, where,
-                      dist):
-    """The unsigned distances of :meth:`ClearanceEngine._corner_clearance`, one corner and
-    pose at a time, with the arithmetic of :func:`gearcad.core.geometry2d.segment_distance`
-    and :func:`~gearcad.core.geometry2d.arc_distance` in the same order: for the corners
-    ``q`` (V, M, 2) within the span ``0 <= x1 <= xm`` of their pose, the distance to the FS
-    side's lines and arcs. Writes the flat index ``v M + m`` and the distance of each; returns
-    their number."""
-    V, M = q.shape[0], q.shape[1]
-    k = 0
-    for v in range(V):
-        for m in range(M):
-            x, y = q[v, m, 0], q[v, m, 1]
-            if not (x >= 0 and x <= xm[m]):
-                continue
-            d = np.inf
-            for li in range(line_a.shape[0]):
-                a0, a1 = line_a[li, 0], line_a[li, 1]
-                dx, dy = line_b[li, 0] - a0, line_b[li, 1] - a1
-                l2 = dx * dx + dy * dy
-                u = 0.0
-                if l2 > 0:
-                    u = ((x - a0) * dx + (y - a1) * dy) / l2
-                    if u < 0.0:
-                        u = 0.0
-                    elif u > 1.0:
-                        u = 1.0
-                e = np.hypot(x - a0 - u * dx, y - a1 - u * dy)
-                # np.minimum of the two (a NaN wins)
-                d = e if li == 0 or not (d <= e or d != d) else d
-            for a in range(arc_r.shape[0]):
-                sg = arc_sg[a]
-                vx, vy = x - arc_c[a, m, 0], y - arc_c[a, m, 1]
-                sx, sy = arc_sd[a, m, 0], arc_sd[a, m, 1]
-                ex, ey = arc_ed[a, m, 0], arc_ed[a, m, 1]
-                if sg * (sx * vy - sy * vx) >= 0 and sg * (vx * ey - vy * ex) >= 0:
-                    e = np.abs(np.hypot(vx, vy) - arc_r[a, m])
-                else:
-                    e0, e1 = np.hypot(vx - sx, vy - sy), np.hypot(vx - ex, vy - ey)
-                    e = e0 if (e0 <= e1 or e0 != e0) else e1
-                d = d if (d <= e or d != d) else e
-            where[k] = v * M + m
-            dist[k] = d
-            k += 1
-    return k
-
-
 def _arc_arrays(fs: _FSPieces, M: int):
     """The FS arcs as arrays per pose: centres (A, M, 2), radii (A, M), start and end
     directions (A, M, 2) and senses (A,)."""
@@ -744,8 +634,10 @@ def _arc_arrays(fs: _FSPieces, M: int):
 
 
 def _corner_kernel():
-    """:func:`_corner_distances` compiled (:func:`_compiled`), or None."""
-    return _compiled("c", _corner_distances)
+    """:func:`gearcad.core.kernels._corner_distances` compiled, or None
+    (:func:`_candidate_kernel`)."""
+    ns = kernels.compiled()
+    return None if ns is None else ns._corner_distances
 
 
 def _compiled_corners(kernel, q, fs: _FSPieces, rim: RimArcs, profile) -> np.ndarray:

@@ -216,14 +216,15 @@ def clip_window(line: np.ndarray, half_angle: float) -> np.ndarray:
     return np.vstack([first, line[i0:i1 + 1], last])
 
 
-#: mm: a vertex this close to the polyline's crossing of the +y axis becomes the crossing
-#: (moved onto the axis) instead of getting a second vertex beside it
-AXIS_SNAP = 1e-9
+#: mm: two section vertices this close are one point: a repeated vertex is dropped, and a
+#: vertex this close to the polyline's crossing of the +y axis becomes the crossing (moved
+#: onto the axis) instead of getting a second vertex beside it
+SAME_POINT = 1e-9
 
 
 def split_at_axis(line: np.ndarray) -> np.ndarray:
     """Insert the polyline's crossing of the +y axis as a vertex (if it is not one). A vertex
-    within :data:`AXIS_SNAP` of the crossing is moved onto the axis instead: a second vertex
+    within :data:`SAME_POINT` of the crossing is moved onto the axis instead: a second vertex
     beside it would leave a segment of rounding length, whose direction (and so the side it
     gives a point nearest to it) is noise."""
     x = line[:, 0]
@@ -237,7 +238,7 @@ def split_at_axis(line: np.ndarray) -> np.ndarray:
     c[0] = 0.0
     out = np.array(line, dtype=float)
     for j in (k, k + 1):
-        if math.hypot(*(out[j] - c)) <= AXIS_SNAP:
+        if math.hypot(*(out[j] - c)) <= SAME_POINT:
             out[j] = c
             return out
     return np.vstack([out[:k + 1], c, out[k + 1:]])

@@ -168,7 +168,7 @@ class PartSections:
 def _drop_collinear(line: np.ndarray, tol: float = 1e-10) -> np.ndarray:
     """Remove repeated vertices and vertices within ``tol`` of the chord of their neighbours
     (the cuts of a prism's diagonal mesh edges lie on its chords): the same polyline."""
-    keep = np.r_[True, np.hypot(*np.diff(line, axis=0).T) > PS.AXIS_SNAP]
+    keep = np.r_[True, np.hypot(*np.diff(line, axis=0).T) > PS.SAME_POINT]
     line = line[keep]
     out = [line[0]]
     for k in range(1, len(line) - 1):

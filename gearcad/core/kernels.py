@@ -766,10 +766,113 @@ def _parts_clearance(placed, axis, cs, cs_sign, g_cs, g_r, g_l, K, lo, hi, right
         right[b], left[b] = r_best, l_best
 
 
+# ---------------------------------------------------------------------------------------------
+# the 2D clearance check: candidate points of an FS side and distances of the CS corners
+
+
+@_jit
+def _candidate_points(ends, arc_c, arc_r, arc_sd, arc_ed, arc_sg, cen, nor, line_a, line_d,
+                      line_l2, cos, sin, ox, oy, idx, x2, y2):
+    """The loop of :meth:`gearcad.checks.clearance.ClearanceEngine._candidates` and the S1 -> S2 transform of
+    :meth:`gearcad.checks.clearance.ClearanceEngine.side_clearance`, one pose at a time, with the same arithmetic in
+    the same order (the same points to the bit): every end point, the points of each FS arc
+    on the directions to the CS circle centres and along the CS line normals (both senses,
+    where abreast of the arc), the feet of the perpendiculars from the centres on the FS
+    lines. Writes pose index and S2 point of each candidate; returns their number."""
+    k = 0
+    for m in range(cos.shape[0]):
+        c, s, o0, o1 = cos[m], sin[m], ox[m], oy[m]
+        for e in range(ends.shape[0]):
+            q0, q1 = ends[e, m, 0], ends[e, m, 1]
+            idx[k] = m
+            x2[k] = q0 * c + q1 * s + o0
+            y2[k] = -q0 * s + q1 * c + o1
+            k += 1
+        for a in range(arc_r.shape[0]):
+            cx0, cy0, ra, sg = arc_c[a, m, 0], arc_c[a, m, 1], arc_r[a, m], arc_sg[a]
+            sdx, sdy, edx, edy = arc_sd[a, m, 0], arc_sd[a, m, 1], arc_ed[a, m, 0], arc_ed[a, m, 1]
+            for j in range(cen.shape[0] + nor.shape[0]):
+                if j < cen.shape[0]:
+                    vx, vy = cen[j, 0, m] - cx0, cen[j, 1, m] - cy0
+                    n = np.sqrt(vx * vx + vy * vy)
+                    dx, dy = vx / n, vy / n
+                else:
+                    dx, dy = nor[j - cen.shape[0], 0, m], nor[j - cen.shape[0], 1, m]
+                ts = sg * (sdx * dy - sdy * dx)
+                te = sg * (dx * edy - dy * edx)
+                for sign in (1.0, -1.0):
+                    if (sign > 0 and ts >= 0 and te >= 0) or (sign < 0 and ts <= 0 and te <= 0):
+                        q0, q1 = cx0 + ra * (sign * dx), cy0 + ra * (sign * dy)
+                        idx[k] = m
+                        x2[k] = q0 * c + q1 * s + o0
+                        y2[k] = -q0 * s + q1 * c + o1
+                        k += 1
+        for li in range(line_l2.shape[0]):
+            a0, a1, d0, d1, l2 = line_a[li, 0], line_a[li, 1], line_d[li, 0], line_d[li, 1], \
+                line_l2[li]
+            for j in range(cen.shape[0]):
+                u = ((cen[j, 0, m] - a0) * d0 + (cen[j, 1, m] - a1) * d1) / l2
+                if u > 0 and u < 1:
+                    q0, q1 = a0 + u * d0, a1 + u * d1
+                    idx[k] = m
+                    x2[k] = q0 * c + q1 * s + o0
+                    y2[k] = -q0 * s + q1 * c + o1
+                    k += 1
+    return k
+
+
+@_jit
+def _corner_distances(q, xm, line_a, line_b, arc_c, arc_r, arc_sd, arc_ed, arc_sg, where,
+                      dist):
+    """The unsigned distances of :meth:`gearcad.checks.clearance.ClearanceEngine._corner_clearance`, one corner and
+    pose at a time, with the arithmetic of :func:`gearcad.core.geometry2d.segment_distance`
+    and :func:`~gearcad.core.geometry2d.arc_distance` in the same order: for the corners
+    ``q`` (V, M, 2) within the span ``0 <= x1 <= xm`` of their pose, the distance to the FS
+    side's lines and arcs. Writes the flat index ``v M + m`` and the distance of each; returns
+    their number."""
+    V, M = q.shape[0], q.shape[1]
+    k = 0
+    for v in range(V):
+        for m in range(M):
+            x, y = q[v, m, 0], q[v, m, 1]
+            if not (x >= 0 and x <= xm[m]):
+                continue
+            d = np.inf
+            for li in range(line_a.shape[0]):
+                a0, a1 = line_a[li, 0], line_a[li, 1]
+                dx, dy = line_b[li, 0] - a0, line_b[li, 1] - a1
+                l2 = dx * dx + dy * dy
+                u = 0.0
+                if l2 > 0:
+                    u = ((x - a0) * dx + (y - a1) * dy) / l2
+                    if u < 0.0:
+                        u = 0.0
+                    elif u > 1.0:
+                        u = 1.0
+                e = np.hypot(x - a0 - u * dx, y - a1 - u * dy)
+                # np.minimum of the two (a NaN wins)
+                d = e if li == 0 or not (d <= e or d != d) else d
+            for a in range(arc_r.shape[0]):
+                sg = arc_sg[a]
+                vx, vy = x - arc_c[a, m, 0], y - arc_c[a, m, 1]
+                sx, sy = arc_sd[a, m, 0], arc_sd[a, m, 1]
+                ex, ey = arc_ed[a, m, 0], arc_ed[a, m, 1]
+                if sg * (sx * vy - sy * vx) >= 0 and sg * (vx * ey - vy * ex) >= 0:
+                    e = np.abs(np.hypot(vx, vy) - arc_r[a, m])
+                else:
+                    e0, e1 = np.hypot(vx - sx, vy - sy), np.hypot(vx - ex, vy - ey)
+                    e = e0 if (e0 <= e1 or e0 != e0) else e1
+                d = d if (d <= e or d != d) else e
+            where[k] = v * M + m
+            dist[k] = d
+            k += 1
+    return k
+
+
 def compiled():
     """The compiled copy of this module (its ``cell_distance``, ``_search``, ``_region_sdf``,
-    ``_mesh_scan`` and ``_parts_clearance`` are numba functions), or None when numba is
-    missing or ``GEARCAD_PURE`` is set."""
+    ``_mesh_scan``, ``_parts_clearance``, ``_candidate_points`` and ``_corner_distances`` are
+    numba functions), or None when numba is missing or ``GEARCAD_PURE`` is set."""
     if "ns" in _STATE:
         return _STATE["ns"]
     ns = None

@@ -15,7 +15,8 @@ ring). The shared edges keep the discretisation of the finer face, so the mesh s
 watertight (tested). The faces swept straight along an arc (the CS flanks, tips and roots, the
 modified FS flanks) are not given to the mesher at all: they are strips between their two
 uniformly divided arcs (:mod:`gearcad.solids.stl`), which is exact to the chord tolerance and
-takes half the FS's meshing time. Binary STL stores float32: at 34 mm its resolution is 4 nm.
+takes half the FS's meshing time; the tori of the FS body's fillets are grids in their two
+angles. Binary STL stores float32: at 34 mm its resolution is 4 nm.
 """
 
 from __future__ import annotations
@@ -123,9 +124,11 @@ def mesh(shape, fine_faces=(), fine_tol: float = STL_FLANK_TOLERANCE,
     coarse one, then the rest of the part, which reuses their edge discretisation. Of both,
     the faces swept straight along an arc (cylinders, extrusions of an arc) are strips between
     the uniformly divided arcs (:mod:`gearcad.solids.stl`), the other spline extrusions strips
-    between the nodes the mesher puts on their two profile edges (:func:`strip_triangulate`),
-    the rest meshed. ``strips=False`` meshes the arc faces too (and strips only the spline
-    extrusions): the mesher's tessellation, to compare with."""
+    between the nodes the mesher puts on their two profile edges (:func:`strip_triangulate`);
+    of the rest, the tori bounded by their parameter rectangle are grids in their two angles
+    (:func:`gearcad.solids.stl.torus_faces`), the others meshed. ``strips=False`` meshes the
+    arc faces and tori too (and strips only the spline extrusions): the mesher's
+    tessellation, to compare with."""
     from OCP.BRepMesh import BRepMesh_IncrementalMesh
     from OCP.BRepTools import BRepTools
     from OCP.IMeshTools import IMeshTools_MeshAlgoType, IMeshTools_Parameters

@@ -31,12 +31,14 @@ try:  # OCP 8 names its collection classes after the element type
     from OCP.collections import Array1_int as IntArray
     from OCP.collections import (
         IndexedDataMap_TopoDS_Shape_List_TopoDS_Shape_TopTools_ShapeMapHasher as ShapeOwners)
+    from OCP.collections import IndexedMap_TopoDS_Shape_TopTools_ShapeMapHasher as ShapeIndex
     from OCP.collections import List_TopoDS_Shape as TopTools_ListOfShape
 except ModuleNotFoundError:  # OCP 7.9 (the CadQuery 2.8 environment)
     from OCP.TColgp import TColgp_Array1OfPnt as PntArray
     from OCP.TColStd import TColStd_Array1OfInteger as IntArray
     from OCP.TColStd import TColStd_Array1OfReal as RealArray
     from OCP.TopTools import TopTools_IndexedDataMapOfShapeListOfShape as ShapeOwners
+    from OCP.TopTools import TopTools_IndexedMapOfShape as ShapeIndex
     from OCP.TopTools import TopTools_ListOfShape
 
 from gearcad.core.errors import BuildError

@@ -42,24 +42,11 @@ def arc_segments(radius: float, span: float, tol: float, angular: float) -> int:
     return max(1, math.ceil(abs(span) / step - 1e-9))
 
 
-class _EdgeMap:
-    """Edges by identity (the same edge whatever its orientation), numbered from 0."""
+def _edge(emap, i: int):
+    """Edge ``i`` of the edge map (:class:`gearcad.solids.kernel.ShapeIndex`)."""
+    from OCP.TopoDS import TopoDS
 
-    def __init__(self):
-        self._by_hash: dict[int, list[int]] = {}
-        self._edges: list = []
-
-    def FindIndex(self, edge) -> int:             # noqa: N802 (OCCT's name)
-        bucket = self._by_hash.setdefault(hash(edge), [])
-        for i in bucket:
-            if self._edges[i].IsSame(edge):
-                return i
-        self._edges.append(edge)
-        bucket.append(len(self._edges) - 1)
-        return len(self._edges) - 1
-
-    def FindKey(self, i: int):                    # noqa: N802
-        return self._edges[i]
+    return TopoDS.Edge(emap.FindKey(i))
 
 
 class _Plan:
@@ -112,9 +99,9 @@ def _plan(face, emap, tol):
             return None
         t = BRepAdaptor_Curve(e).GetType()
         if t == GeomAbs_Circle:
-            arcs.append(emap.FindIndex(e))
+            arcs.append(emap.Add(e))
         elif t == GeomAbs_Line:
-            lines.append(emap.FindIndex(e))
+            lines.append(emap.Add(e))
         else:
             return None
     if len(arcs) != 2 or len(lines) != 2 or len(set(arcs + lines)) != 4:
@@ -135,7 +122,7 @@ class _Arcs:
         keys = list(edge_tol)
         rows, ends, self.vertices = [], [], {}
         for e in keys:
-            edge = emap.FindKey(e)
+            edge = _edge(emap, e)
             c = BRepAdaptor_Curve(edge)
             circ = c.Circle()
             o, x, y = circ.Location(), circ.XAxis().Direction(), circ.YAxis().Direction()
@@ -236,7 +223,7 @@ def _strip(plan, emap, arcs: _Arcs):
     nt = _cross([p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]],
                 [p2[0] - p0[0], p2[1] - p0[1], p2[2] - p0[2]])
     ia = int(tri[k][0])
-    ns = _natural_normal(plan.face, emap.FindKey(ea), 0.5 * (ta[ia] + ta[ia + 1]))
+    ns = _natural_normal(plan.face, _edge(emap, ea), 0.5 * (ta[ia] + ta[ia + 1]))
     if _dot(nt, ns) < 0:
         tri = tri[:, [0, 2, 1]]
     # polygons on the triangulation: every edge's nodes in the order of its parameter
@@ -249,7 +236,7 @@ def _strip(plan, emap, arcs: _Arcs):
         v0, v1 = arcs.vertices[e]
         corners += [(v0, int(idx[0])), (v1, int(idx[-1]))]
     for li in plan.lines:
-        e = emap.FindKey(li)
+        e = _edge(emap, li)
         ends = []
         for v in (TopExp.FirstVertex_s(e), TopExp.LastVertex_s(e)):
             hit = [k for w, k in corners if w.IsSame(v)]
@@ -301,7 +288,7 @@ def _store(plan, emap, pts, tri, polys, tol):
     bld.UpdateFace(plan.face, t)
     loc = TopLoc_Location()
     for ei, (idx, par) in polys.items():
-        bld.UpdateEdge(emap.FindKey(ei), _polygon(idx, par, tol), t, loc)
+        bld.UpdateEdge(_edge(emap, ei), _polygon(idx, par, tol), t, loc)
 
 
 def strip_faces(faces_tol, angular: float) -> set:
@@ -311,7 +298,9 @@ def strip_faces(faces_tol, angular: float) -> set:
     faces_tol = list(faces_tol)
     if not faces_tol:
         return set()
-    emap = _EdgeMap()
+    from gearcad.solids.kernel import ShapeIndex
+
+    emap = ShapeIndex()        # edges by identity, whatever their orientation; from 1
     plans = [p for p in (_plan(f, emap, tol) for f, tol in faces_tol) if p is not None]
     # an edge's tolerance: the finest of its strip faces'
     edge_tol: dict[int, float] = {}
