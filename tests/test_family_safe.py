@@ -133,6 +133,32 @@ def test_an_interrupted_rerun_keeps_every_member_not_yet_replaced(finished):
     assert rows["c"]["design_hash"] == old["c"][:16]
 
 
+def test_an_interrupt_right_after_a_member_is_installed_is_in_the_manifest(finished,
+                                                                           monkeypatch):
+    """The interrupt lands the moment the first member's new folder is in place, before its
+    outcome is counted (as a Ctrl-C held during the folder's replacement does): the manifest
+    row of that member describes the new folder, the others their earlier ones."""
+    from gearcad.cli import main
+    from gearcad.family import runner
+
+    fam, out, root = finished
+    old = {m: _record_hash(root / m) for m in MEMBERS}
+    real = runner.install_member
+
+    def then_interrupt(stage, out_root, name):
+        real(stage, out_root, name)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runner, "install_member", then_interrupt)
+    assert main(["family", str(fam), "--out", str(out), "--skip-build", "--skip-check",
+                 "--samples", "211", "--jobs", "1"]) == 130
+    replaced = [m for m in MEMBERS if _record_hash(root / m) != old[m]]
+    assert replaced == ["a"]
+    _assert_manifest_describes_the_folders(root)
+    info = json.loads((root / "manifest.json").read_text())
+    assert info["run"]["interrupted"] and "a" not in info["run"]["members_not_run"]
+
+
 # ---------------------------------------------------------------------------------------------
 # Dask: an in-process scheduler and worker on the loopback interface
 

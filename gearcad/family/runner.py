@@ -340,9 +340,14 @@ def _run_members(args, fam: Family, executor, out_root: Path) -> int:
         print(f"stopped: {done} of {len(jobs)} members finished in this run; run the same "
               "command again to complete the family (finished members are kept, the others "
               "keep their earlier outputs)", flush=True)
-        if done:                 # the manifest names the folders as they are now
+        # a member's folder may be replaced before its outcome is counted (the interrupt can
+        # land in between): which folders hold this run's members is read from the disk
+        installed = {j["name"] for j in jobs
+                     if (_read_json(out_root / j["name"] / RECORD) or {}).get("hash")
+                     == j["hash"]}
+        if done or installed:    # the manifest names the folders as they are now
             rows, ordered = _rows_on_disk(fam, out_root, records, results)
-            finished = {j["name"] for j in jobs} & set(records)
+            finished = ({j["name"] for j in jobs} & set(records)) | installed
             write_manifest(out_root, fam, rows, ordered, dict(
                 run_info, interrupted=True, elapsed_s=round(time.perf_counter() - t0, 2),
                 members_not_run=[j["name"] for j in jobs if j["name"] not in finished]))
