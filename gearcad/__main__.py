@@ -1,7 +1,5 @@
 """``python -m gearcad``: the command line."""
 
-import sys
+from gearcad.cli import console
 
-from gearcad.cli import main
-
-sys.exit(main())
+console()

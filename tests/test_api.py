@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import re
 import subprocess
 import sys
@@ -120,3 +121,36 @@ def test_cli_help_lists_every_command_and_every_option_has_help():
                for a in sp._actions
                if not isinstance(a, argparse._HelpAction) and not a.help]
     assert not missing, missing
+
+
+def test_the_executable_ends_with_the_commands_status_after_output_threads_and_exit_handlers(
+        tmp_path):
+    """``gearcad.cli.console`` ends the process without the interpreter's teardown: the exit
+    status is the command's, text still in the buffers reaches the pipe, a thread that is not
+    a daemon finishes its work and the exit handlers run (a pool or a child process closed in
+    one would otherwise be left behind)."""
+    marks = tmp_path / "marks"
+    script = f"""
+import atexit, sys, threading, time
+import gearcad.cli as cli
+
+def work():
+    time.sleep(0.3)
+    open({str(marks)!r}, "a").write("thread ")
+
+def command():
+    threading.Thread(target=work).start()
+    atexit.register(lambda: open({str(marks)!r}, "a").write("atexit"))
+    sys.stdout.write("no newline at the end")
+    return 3
+
+cli.main = command
+cli.console()
+raise SystemExit("console() returned")
+"""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}  # buffered output
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60, env=env)
+    assert proc.returncode == 3, proc.stderr
+    assert proc.stdout == "no newline at the end"
+    assert marks.read_text() == "thread atexit"

@@ -173,6 +173,15 @@ def version() -> str:
         return "unknown"
 
 
+class _Version(argparse.Action):
+    """``--version``: the installed version, looked up only when asked (reading the package
+    metadata costs a noticeable share of a command's start)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"gearcad {version()}")
+        parser.exit()
+
+
 def _parser(only: str | None = None) -> argparse.ArgumentParser:
     """The parser of every command; with ``only``, the modules of the other commands are not
     imported (their subparsers carry the help line only), so that a command loads only what
@@ -182,7 +191,8 @@ def _parser(only: str | None = None) -> argparse.ArgumentParser:
         description="gearcad: harmonic drive gears with double-circular-arc teeth: exact "
                     "conjugate CS tooth, solids, meshing checks.",
         formatter_class=HelpFormatter)
-    p.add_argument("--version", action="version", version=f"gearcad {version()}")
+    p.add_argument("--version", action=_Version, nargs=0,
+                   help="show the version and exit")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND",
                            title="commands", parser_class=_Parser)
     for name, (module, helptext) in COMMANDS.items():
@@ -231,6 +241,31 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if in_main:
             signal.signal(signal.SIGTERM, previous)
+
+
+def console() -> None:
+    """The ``gearcad`` executable: :func:`main`, then the process ends at once with its exit
+    status. Output is flushed, threads that are not daemons are joined and the exit handlers
+    run (``atexit``: child processes, pools and temporary folders are closed as in a normal
+    exit); what is skipped is the interpreter's own teardown, freeing every module and object
+    one by one, which with numpy, scipy and matplotlib loaded takes longer than some commands'
+    work. Called in a process of its own only: it never returns."""
+    import atexit
+    import os
+
+    code = main()
+    try:
+        for t in threading.enumerate():
+            if t is not threading.current_thread() and not t.daemon:
+                t.join()
+        atexit._run_exitfuncs()
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):   # a closed or broken pipe: nothing left to say
+                pass
+    finally:
+        os._exit(code if isinstance(code, int) else 1)
 
 
 def _run(args) -> int:

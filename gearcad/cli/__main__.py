@@ -1,5 +1,3 @@
-import sys
+from gearcad.cli import console
 
-from gearcad.cli import main
-
-sys.exit(main())
+console()
