@@ -210,10 +210,9 @@ class CheckResult:
         return 0 if self.meshes else 3
 
     def to_json(self) -> str:
-        from gearcad.files.outputs import finite_json, json_default
+        from gearcad.files.outputs import json_text
 
-        return json.dumps(finite_json(self.report), indent=2, allow_nan=False,
-                          default=json_default)
+        return json_text(self.report)
 
 
 def check(analysis: Analysis, out_dir=None, progress: Progress = None, *,

@@ -271,6 +271,39 @@ def test_write_json_is_strict(tmp_path):
                     "nested": {"t": [None, 3]}, "ok": 0.1, "i": 4, "b": True}
 
 
+def test_json_text_is_the_rewritten_records_text_whatever_the_values():
+    """The JSON of a record encoded as it is equals the JSON of the record with every number
+    rewritten by finite_json first (the text written where a value is not finite), over seeded
+    nested records of Python and numpy values, finite or not."""
+    from gearcad.files.outputs import finite_json, json_default, json_text
+
+    rng = np.random.default_rng(5)
+    specials = [math.nan, math.inf, -math.inf, -0.0, 1e-300, 2.5e17]
+
+    def value(depth):
+        k = rng.integers(0, 9 if depth < 3 else 6)
+        x = float(rng.normal()) if rng.random() < 0.8 else specials[rng.integers(6)]
+        return [lambda: x, lambda: np.float64(x), lambda: np.float32(x),
+                lambda: int(rng.integers(-5, 5)), lambda: np.int64(rng.integers(9)),
+                lambda: np.array(rng.normal(size=rng.integers(0, 4)).tolist()
+                                 + ([x] if rng.random() < 0.5 else [])),
+                lambda: [value(depth + 1) for _ in range(rng.integers(0, 4))],
+                lambda: tuple(value(depth + 1) for _ in range(rng.integers(0, 3))),
+                lambda: {f"k{i}": value(depth + 1) for i in range(rng.integers(0, 4))}][k]()
+
+    finite = 0
+    for _ in range(400):
+        rec = {"a": value(0), "b": [value(1), {"c": value(1)}], "s": "text", "n": None}
+        slow = json.dumps(finite_json(rec), indent=2, allow_nan=False, default=json_default)
+        try:
+            json.dumps(rec, allow_nan=False, default=json_default)
+            finite += 1
+        except ValueError:
+            pass
+        assert json_text(rec) == slow
+    assert 50 < finite < 350       # both ways taken
+
+
 # ---------------------------------------------------------------------------------------------
 # design.json of a variant
 

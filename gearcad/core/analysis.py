@@ -111,11 +111,15 @@ class ConjugateAnalysis:
 
     def conjugate_points(self) -> list[dict]:
         r = self.roots
-        return [{"s": float(r.s[i]), "segment": SEGMENTS[int(r.segment[i])],
-                 "branch": int(r.branch[i]), "phi1": float(r.phi1[i]), "t": float(r.t[i]),
-                 "x": float(r.xy[i, 0]), "y": float(r.xy[i, 1]),
-                 "contact": bool(self.contact[i]), "cover_depth": float(self.cover_depth[i])}
-                for i in range(len(r))]
+        cols = (np.asarray(r.s, float).tolist(), np.asarray(r.segment).astype(int).tolist(),
+                np.asarray(r.branch).astype(int).tolist(), np.asarray(r.phi1, float).tolist(),
+                np.asarray(r.t, float).tolist(), np.asarray(r.xy[:, 0], float).tolist(),
+                np.asarray(r.xy[:, 1], float).tolist(),
+                np.asarray(self.contact).astype(bool).tolist(),
+                np.asarray(self.cover_depth, float).tolist())
+        return [{"s": s, "segment": SEGMENTS[g], "branch": b, "phi1": p, "t": t, "x": x, "y": y,
+                 "contact": c, "cover_depth": d}
+                for s, g, b, p, t, x, y, c, d in zip(*cols)]
 
     def as_dict(self) -> dict:
         return {"name": self.design.name, "principle": self.principle, "theory": self.theory,

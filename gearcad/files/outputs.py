@@ -180,8 +180,17 @@ def write_json(path: str | Path, data) -> Path:
     number that is not finite (a backlash where no CS flank faces the tooth, an infinite
     radius of a flat contact) is written as ``null``; numpy arrays and scalars and paths as
     their plain values."""
-    return write_text(path, json.dumps(finite_json(data), indent=2, allow_nan=False,
-                                       default=json_default) + "\n")
+    return write_text(path, json_text(data) + "\n")
+
+
+def json_text(data) -> str:
+    """``data`` as strict JSON text, indented (:func:`write_json`). Most records have no
+    number that is not finite: they are encoded as they are, and only one that has is first
+    rewritten by :func:`finite_json` (the same text either way)."""
+    try:
+        return json.dumps(data, indent=2, allow_nan=False, default=json_default)
+    except ValueError:
+        return json.dumps(finite_json(data), indent=2, allow_nan=False, default=json_default)
 
 
 def finite_json(o):
