@@ -161,3 +161,70 @@ def test_fast_law_is_the_plain_law_on_random_designs(design):
     np.testing.assert_allclose(_end_values(fast["law"]), _end_values(plain["law"]), rtol=0,
                                atol=_shift_tol())
     assert fast["steepened_um_per_mm"].keys() == plain["steepened_um_per_mm"].keys()
+
+
+def _same_place(got, want):
+    return (got["worst_phi"], got["worst_flank"]) == (want["worst_phi"], want["worst_flank"]) \
+        or (got["worst_flank"] != want["worst_flank"]
+            and abs(got["worst_phi"] + want["worst_phi"]) <= 1e-12)
+
+
+@pytest.mark.parametrize("design", [None] + _random_modified(3, seed=23),
+                         ids=lambda d: "reference" if d is None else d.name)
+def test_a_section_read_on_its_sweep_is_section_clearance(design, reference):
+    """What a SectionSweep says of a tooth (minimum, where, flank, interfering pairs) is what
+    the full sweep of its section says, at sections across the face width and shifts that
+    open and close it, on the reference and seeded designs."""
+    from gearcad.checks.axial import SectionSweep, section_clearance
+    from gearcad.core.analysis import analyze
+    from gearcad.core.modification import AxialLaw, coning_factor, modification_of, \
+        section_profile
+
+    if design is None:
+        d, cs, mod = reference[:3]
+    else:
+        d = design
+        cs = analyze(d, "exact", "envelope", 401).cs
+        mod = modification_of(d)
+    rng = np.random.default_rng(7)
+    for zeta in (mod.law.zeta_front, 0.4 * mod.law.zeta_front, 0.0, -mod.law.zeta_rear):
+        f = float(coning_factor(d, zeta))
+        sw = SectionSweep(d, cs, f, 61)
+        for x in (0.0, float(rng.uniform(-30e-3, 5e-3))):
+            law = AxialLaw(shift_front=x / mod.law.zeta_front, shift_rear=x / mod.law.zeta_rear,
+                           zeta_front=mod.law.zeta_front, zeta_rear=mod.law.zeta_rear)
+            prof = section_profile(d, mod, zeta, law)
+            got, want = sw.section(prof), section_clearance(d, cs, prof, f, 61)
+            assert got["min_clearance"] == pytest.approx(want["min_clearance"], abs=1e-12)
+            assert _same_place(got, want), (got, want)
+            assert got["interfering_pairs"] == want["interfering_pairs"]
+
+
+def test_the_table_checks_the_law_on_the_poses_it_was_solved_on(reference, monkeypatch):
+    """The table of 9 sections meets, to the bit, the sections the automatic law was solved
+    and checked at (its end faces, the nominal section, INNER_LEVELS of each half): after the
+    solve it makes no section sweep of its own, and its numbers are the plain path's."""
+    from gearcad.checks import axial
+    from gearcad.checks import clearance as C
+
+    d, cs, mod = reference[:3]
+    C.clear_shared()
+    solved, _ = axial.resolved(d, cs, mod)
+    made = []
+    real = axial.SectionSweep.__init__
+
+    def counted(self, *args, **kw):
+        made.append(args[2])
+        real(self, *args, **kw)
+
+    monkeypatch.setattr(axial.SectionSweep, "__init__", counted)
+    table = axial.axial_table(d, cs, solved)
+    assert len(table) == 9 and made == []
+    assert [r["z_mm"] for r in table] == pytest.approx(np.linspace(0, mod.face_width, 9),
+                                                       abs=1e-12)
+    with C.plain_path():
+        plain = axial.axial_table(d, cs, solved)
+    for got, want in zip(table, plain):
+        assert got["min_clearance_um"] == pytest.approx(want["min_clearance_um"], abs=1e-9)
+        assert _same_place(got, want)
+    C.clear_shared()

@@ -6,7 +6,11 @@ takes a sweep already made of the same tooth, kinematics, CS and angles again; t
 (:func:`gearcad.checks.clearance.plain_path`) computes every stage's poses as they come.
 Compared here over the reference, the published set, a three-lobe variant and seeded random
 designs: clearances, worst positions (tooth, angle, flank), backlash, coning sections, the
-axial table, the gap map of the loaded behaviour and the whole report of a check.
+gap map of the loaded behaviour and the whole report of a check. The axial table of a
+modified flexspline is the exception: on the shared path its sections read the poses the
+automatic law was solved on (:class:`gearcad.checks.axial.SectionSweep`, the two flanks'
+positions one pose where they agree to 1e-12 rad), so it agrees with the plain path to
+rounding, and a worst place may be named as its mirror image (the same pose).
 """
 
 from __future__ import annotations
@@ -53,6 +57,23 @@ def _both_ways(fun):
         plain = fun()
     C.clear_shared()
     return shared, plain
+
+
+def _same_table(shared, plain):
+    """The axial tables of the two paths: the same sections, the same minimum clearance to
+    rounding, at the same place or its mirror image (left flank at -phi for right at phi)."""
+    assert len(shared) == len(plain)
+    for s, p in zip(shared, plain):
+        assert s.keys() == p.keys()
+        for k in s:
+            if k == "min_clearance_um":
+                assert s[k] == pytest.approx(p[k], abs=1e-9), (s, p)
+            elif k not in ("worst_phi", "worst_flank"):
+                assert s[k] == p[k], (k, s, p)
+        same = (s["worst_phi"], s["worst_flank"]) == (p["worst_phi"], p["worst_flank"])
+        mirror = s["worst_flank"] != p["worst_flank"] and \
+            abs(s["worst_phi"] + p["worst_phi"]) <= 1e-12
+        assert same or mirror, (s, p)
 
 
 def _worst(sw):
@@ -126,9 +147,9 @@ def test_coning_axial_and_gaps_bit_identical(analyses):
         g = gap_map(dataclasses.replace(a, modification=mod), 24)
         return g.sweep.right, g.sweep.left, g.gap_right, g.gap_left
 
-    for fun in (coning, table):
-        s, p = _both_ways(fun)
-        assert json.dumps(s, sort_keys=True) == json.dumps(p, sort_keys=True)
+    s, p = _both_ways(coning)
+    assert json.dumps(s, sort_keys=True) == json.dumps(p, sort_keys=True)
+    _same_table(*_both_ways(table))
     s, p = _both_ways(gaps)
     for x, y in zip(s, p):
         assert np.array_equal(x, y)
@@ -152,7 +173,12 @@ def test_check_report_bit_identical():
         axial._HOW.clear()
         ctx = pipeline.prepare(d, s, a, progress=None)
         pipeline.run_stages(ctx)
-        return json.dumps(pipeline.report_dict(ctx), sort_keys=True, default=str)
+        rep = json.loads(json.dumps(pipeline.report_dict(ctx), default=str))
+        table = rep["modification"].pop("sections")
+        margin = rep["modification"].pop("margin_um")
+        return json.dumps(rep, sort_keys=True), table, margin
 
-    shared, plain = _both_ways(report)
+    (shared, s_table, s_margin), (plain, p_table, p_margin) = _both_ways(report)
     assert shared == plain
+    _same_table(s_table, p_table)
+    assert s_margin == pytest.approx(p_margin, abs=1e-9)

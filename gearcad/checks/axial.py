@@ -23,8 +23,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from gearcad.checks.clearance import (ClearanceEngine, _fs_pieces, _take_pose, sharing, sweep,
-                                     tooth_period, tooth_phi, wg_angles)
+from gearcad.checks.clearance import (ClearanceEngine, _fs_pieces, _take_pose, shared_cache,
+                                     sharing, sweep, tooth_period, tooth_phi, wg_angles)
 from gearcad.core.kinematics import make_kinematics
 from gearcad.core.rim import rim_arcs
 from gearcad.core.modification import (UM, AxialLaw, Modification, coning_factor,
@@ -149,6 +149,7 @@ class SectionSweep:
         new = np.ones(s.size, bool)
         new[1:] = np.diff(s) > SAME_POSE
         self.phi = s[new]
+        self._classes = (cls, theta)
         self.poses = p0 = eng.poses(self.phi, POSE_SETTLED)
         self.mid = eng.poses(p0.phi + math.pi / design.z1, POSE_SETTLED)   # the rim's mid points
         self.frame = eng.pose_frame(p0)
@@ -178,11 +179,61 @@ class SectionSweep:
     def min_clearance(self, profile) -> float:
         return float(self.right(profile).min())
 
+    def index(self, phi) -> np.ndarray:
+        """The pose (index into :attr:`phi`) of each position ``phi`` of the sweep: the last
+        one at or below it (a position within ``SAME_POSE`` of a pose is that pose)."""
+        return np.searchsorted(self.phi, np.asarray(phi, dtype=float), side="right") - 1
+
+    def section(self, profile) -> dict:
+        """What :func:`section_clearance` says of ``profile`` on this section, from the poses:
+        the minimum clearance, the position and flank where it is, the interfering pairs. Each
+        tooth's right side at ``phi`` and left side (the right side at ``-phi``) read their
+        poses; the same numbers to rounding (``SAME_POSE``)."""
+        c = self.right(profile)
+        d, eng = self.design, self.engine
+        cls, theta = self._classes
+        teeth = np.arange(d.z1)
+        phi = eng.reduce(tooth_phi(d, teeth, theta))
+        red = eng.reduce(tooth_phi(d, cls, theta))
+        right = c[self.index(red)]
+        left = c[self.index(eng.reduce(-red))]
+        inv = np.searchsorted(cls, teeth % tooth_period(d))
+        right, left = right[inv], left[inv]
+        both = np.minimum(right, left)
+        k = np.unravel_index(int(np.argmin(both)), both.shape)
+        return {"min_clearance": float(both.min()), "worst_phi": float(phi[k]),
+                "worst_flank": "right" if right[k] <= left[k] else "left",
+                "interfering_pairs": int((both < 0).sum())}
+
     def _right(self, prof, i) -> np.ndarray:
         p = _take_pose(self.poses, i)
         rim = rim_arcs(_KnownPoses(self.design, _take_pose(self.mid, i)), prof, p.phi, True,
                        pose0=p)
         return self.engine.side_clearance(p, rim, prof, self.frame.take(i))
+
+
+#: the section sweeps kept (:func:`section_sweep`): the automatic law's solve makes one per
+#: section it evaluates, and :func:`axial_table` checks the law on the same sections
+_SECTION_SWEEPS = shared_cache()
+_SECTION_SWEEPS_KEPT = 12
+
+
+def section_sweep(design, cs, factor: float, angles: int = 181) -> SectionSweep:
+    """The :class:`SectionSweep` of ``design``'s section of coning factor ``factor``: with
+    :func:`gearcad.checks.clearance.sharing`, one made before for the same design, CS, factor
+    (to the bit) and angles is taken again."""
+    if not sharing():
+        return SectionSweep(design, cs, factor, angles)
+    key = (repr(design), float(factor), int(angles))
+    hit = _SECTION_SWEEPS.get(key)
+    if hit is not None and hit.engine.cs is cs:
+        _SECTION_SWEEPS.move_to_end(key)
+        return hit
+    sw = SectionSweep(design, cs, factor, angles)
+    _SECTION_SWEEPS[key] = sw
+    while len(_SECTION_SWEEPS) > _SECTION_SWEEPS_KEPT:
+        _SECTION_SWEEPS.popitem(last=False)
+    return sw
 
 
 class PoseBounds:
@@ -234,7 +285,7 @@ class _Sweeps:
         self.full = 0
 
     def __call__(self, factor: float) -> SectionSweep:
-        return SectionSweep(self.design, self.cs, factor, self.angles)
+        return section_sweep(self.design, self.cs, factor, self.angles)
 
     def min_clearance(self, profile, factor: float) -> float:
         self.full += 1
@@ -358,18 +409,39 @@ def resolved(design, cs, mod: Modification | None = None, angles: int = 181,
     return replace(mod, law=got["law"], resolved=True), got
 
 
+def table_sections(mod: Modification, levels: int = LEVELS) -> list[float]:
+    """``zeta`` (mm) of the table's ``levels`` sections, front end face to rear end face,
+    evenly spaced. With an odd number and the nominal section inside the face width, each
+    half has ``(levels - 1) / 2`` of them at fractions ``k / n`` of its length from the
+    nominal section (the end face at 1), the nominal section between: the automatic law is
+    solved at the end faces and checked at ``INNER_LEVELS`` of each half, and the table of 9
+    meets those sections to the bit."""
+    law = mod.law
+    front, rear = float(law.zeta_front), float(law.zeta_rear)
+    if levels % 2 == 1 and levels >= 3 and front >= 0 and rear >= 0 and front + rear > 0:
+        n = (levels - 1) // 2
+        return ([k / n * front for k in range(n, 0, -1)] + [0.0]
+                + [k / n * -rear for k in range(1, n + 1)])
+    return [float(mod.zeta(z)) for z in np.linspace(0.0, mod.face_width, levels)]
+
+
 def axial_table(design, cs, mod: Modification, levels: int = LEVELS, angles: int = 181,
                 cup_length=None) -> list[dict]:
-    """Per axial section, front end face to rear end face: position, coning factor, the
-    modification there, and the minimum clearance with it (mm)."""
-    b = mod.face_width
+    """Per axial section (:func:`table_sections`), front end face to rear end face: position,
+    coning factor, the modification there, and the minimum clearance with it (mm). With
+    :func:`gearcad.checks.clearance.sharing`, each section is evaluated on the poses of its
+    :class:`SectionSweep` (those of the automatic law's solve where it made them): the
+    numbers of :func:`section_clearance` to rounding."""
     out = []
-    for z in np.linspace(0.0, b, levels):
-        zeta = float(mod.zeta(z))
+    for zeta in table_sections(mod, levels):
+        z = float(mod.nominal_z - zeta)
         f = float(coning_factor(design, zeta, cup_length))
         prof = section_profile(design, mod, zeta)
-        c = section_clearance(design, cs, prof, f, angles)
-        out.append({"z_mm": float(z), "zeta_mm": zeta, "w0_factor": f,
+        if sharing():
+            c = section_sweep(design, cs, f, angles).section(prof)
+        else:
+            c = section_clearance(design, cs, prof, f, angles)
+        out.append({"z_mm": z, "zeta_mm": zeta, "w0_factor": f,
                     "shift_um": prof.shift / UM, "thinning_um": prof.thinning / UM,
                     "min_clearance_um": c["min_clearance"] / UM,
                     "worst_phi": c["worst_phi"], "worst_flank": c["worst_flank"]})
@@ -393,7 +465,7 @@ def modification_record(design, cs, mod: Modification, how: dict, table: list[di
 
 __all__ = ["ModifiedEngine", "auto_law", "axial_table", "modification_record",
            "nominal_min_clearance", "nominal_section_engine", "resolved", "section_clearance",
-           "section_engine"]
+           "section_engine", "section_sweep", "table_sections"]
 
 
 _RESOLVED: dict = {}

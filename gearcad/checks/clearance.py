@@ -94,9 +94,23 @@ def plain_path():
         _SHARING["on"] = old
 
 
+#: every other cache of shared work (:func:`shared_cache`), emptied with the sweeps
+_CACHES: list = []
+
+
+def shared_cache() -> "OrderedDict":
+    """A new cache of shared work (least recently used first) that :func:`clear_shared`
+    empties."""
+    c: OrderedDict = OrderedDict()
+    _CACHES.append(c)
+    return c
+
+
 def clear_shared() -> None:
-    """Forget the sweeps kept for sharing."""
+    """Forget the sweeps and everything else kept for sharing."""
     _SWEEPS.clear()
+    for c in _CACHES:
+        c.clear()
 
 
 def _bits(x: np.ndarray) -> np.ndarray:
