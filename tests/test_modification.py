@@ -351,3 +351,15 @@ def test_dxf_carries_each_section_of_the_modified_tooth(modified, tmp_path):
             nc = nominal.tip_corner if getattr(nominal, "tip_corner", None) else nominal.A
             drop = math.hypot(nc[0], nc[1] + d.r_m) - tip
             assert drop == pytest.approx(-mod.section(float(mod.zeta(z)))[0], rel=1e-3)
+
+
+def test_the_rims_cross_product_is_numpys_to_the_bit():
+    """The modified rim's plane normals use a 3-vector cross product of their own: the same
+    numbers as np.cross over seeded vectors of every scale, so the faces are the same."""
+    from gearcad.solids.modified import _cross
+
+    rng = np.random.default_rng(12)
+    a = rng.normal(size=(2000, 3)) * 10.0 ** rng.uniform(-6, 6, (2000, 1))
+    b = rng.normal(size=(2000, 3)) * 10.0 ** rng.uniform(-6, 6, (2000, 1))
+    for x, y in zip(a, b):
+        assert np.array_equal(_cross(x, y), np.cross(x, y))

@@ -128,6 +128,13 @@ def _spans(outlines):
     return out
 
 
+def _cross(a, b) -> np.ndarray:
+    """``np.cross`` of two 3-vectors, the same products in the same order (numpy's general
+    version costs some 60 us a call, a noticeable share of a rim's faces)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def _angle(p, c=(0.0, 0.0), sign: float = 1.0) -> float:
     """Parameter of ``p`` on a circle about ``c`` whose axis is +Z (``sign`` 1) or -Z (-1),
     with X as the reference direction."""
@@ -293,9 +300,9 @@ class RimFaces:
                         T = np.array([*np.subtract(p.end, p.start), 0.0])
                         Lp = float(np.linalg.norm(T))
                         T /= Lp
-                        N = np.cross(T, Dh)
+                        N = _cross(T, Dh)
                         N /= np.linalg.norm(N)
-                        Y = np.cross(N, T)
+                        Y = _cross(N, T)
                         surf = Geom_Plane(gp_Ax3(P(p.start, zs[k]), gp_Dir(*map(float, N)),
                                                  gp_Dir(*map(float, T))))
                         q = outlines[k + 1][j].prim.start
