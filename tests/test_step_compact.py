@@ -11,6 +11,7 @@ import re
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from gearcad.solids.step_compact import GEOMETRY, compact_step
@@ -173,3 +174,58 @@ def test_a_reference_to_no_record_is_refused():
             b"ENDSEC;\nEND-ISO-10303-21;\n")
     with pytest.raises(LayoutError, match="#9"):
         compact_step(text)
+
+
+def _random_step(rng) -> bytes:
+    """A STEP text of seeded records: points and directions with repeats (and -0.), placements,
+    lines, circles and swept surfaces over them, topology referring to any of those, quoted
+    names holding '#', records split over lines and written in any order."""
+    vals = ["0.", "-0.", "1.", "2.5", "-3.E-02"]
+
+    def num():
+        return vals[rng.integers(len(vals))]
+
+    recs: list[bytes] = [b"APPLICATION_PROTOCOL_DEFINITION('x',#2)", b"APPLICATION_CONTEXT('c')",
+                         b"SHAPE_DEFINITION_REPRESENTATION(#4,#5)"]
+    n0 = 3
+
+    def add(t: str) -> int:
+        recs.append(t.encode())
+        return n0 + len(recs) - 3
+
+    def pick(ids):
+        return ids[rng.integers(len(ids))]
+
+    pts = [add(f"CARTESIAN_POINT('',({num()},{num()},{num()}))") for _ in range(rng.integers(5, 25))]
+    dirs = [add(f"DIRECTION('',({num()},{num()},\n{num()}))") for _ in range(rng.integers(3, 12))]
+    vecs = [add(f"VECTOR('',#{pick(dirs)},{num()})") for _ in range(rng.integers(1, 6))]
+    axes = [add(f"AXIS2_PLACEMENT_3D('',#{pick(pts)},#{pick(dirs)},#{pick(dirs)})")
+            for _ in range(rng.integers(2, 10))]
+    curves = [add(f"LINE('',#{pick(pts)},#{pick(vecs)})") for _ in range(rng.integers(1, 6))]
+    curves += [add(f"CIRCLE('',#{pick(axes)},{num()})") for _ in range(rng.integers(1, 6))]
+    add(f"SURFACE_OF_LINEAR_EXTRUSION('',#{pick(curves)},#{pick(vecs)})")
+    verts = [add(f"VERTEX_POINT('',#{pick(pts)})") for _ in range(rng.integers(2, 8))]
+    for _ in range(rng.integers(2, 10)):
+        add(f"EDGE_CURVE('',#{pick(verts)},#{pick(verts)},#{pick(curves)},.T.)")
+    add(f"PRODUCT('part #{pick(pts)}','it''s #1','',(#{pick(axes)}))")
+    # one set refers to every geometric record (the translator writes none unreferenced)
+    add("GEOMETRIC_SET('',(" + ",".join(f"#{i}" for i in range(4, len(recs) + 1)) + "))")
+    lines = [b"#%d=%s;\n" % (i + 1, t) for i, t in enumerate(recs)]
+    lines = lines[:3] + [lines[3 + k] for k in rng.permutation(len(lines) - 3)]
+    return (b"ISO-10303-21;\nHEADER;\nFILE_NAME('x');\nENDSEC;\nDATA;\n" + b"".join(lines)
+            + b"ENDSEC;\nEND-ISO-10303-21;\n")
+
+
+def test_seeded_files_keep_their_structure_with_their_geometry_shared():
+    """Over seeded texts (repeats, -0., quoted '#', multi-line records, any record order),
+    every record of the translator's text has its counterpart in the shared text, only
+    geometry is merged, the merging is complete (no two geometric records left with one key)
+    and compacting again merges nothing more."""
+    rng = np.random.default_rng(31)
+    for _ in range(60):
+        plain = _random_step(rng)
+        shared = compact_step(plain)
+        _same_structure(shared, plain)
+        keys = [_skeleton(t) for t in _records(shared).values() if t.startswith(GEOMETRY)]
+        assert len(keys) == len({(k, tuple(r)) for k, r in keys})
+        assert len(_records(compact_step(shared))) == len(_records(shared))

@@ -21,7 +21,8 @@ reader, build123d and gmsh (tested). The modified flexspline of the reference go
 from __future__ import annotations
 
 import re
-from collections import Counter
+
+import numpy as np
 
 from gearcad.solids.step_assembly import LayoutError, _data
 
@@ -53,12 +54,6 @@ def compact_step(text: bytes) -> bytes:
     texts = parts[2::2]
     texts[-1] = texts[-1][:-1]
     same: dict[int, int] = {}          # record -> the record it is merged into
-    first: dict[bytes, int] = {}
-
-    def shared(m) -> bytes:
-        i = int(m.group(1))
-        return b"#%d" % same.get(i, i)
-
     # a geometric record refers only to geometric records of a lower level (points and
     # directions; vectors and placements; curves and elementary surfaces; swept surfaces) or
     # to records that are not merged, so level by level every reference of a record is already
@@ -77,27 +72,37 @@ def compact_step(text: bytes) -> bytes:
         if b"-0." in key:
             key = _MINUS_ZERO.sub(b"0.", key)
         if same and b"#" in key:
-            key = _NUMBER.sub(shared, key)
+            parts = _NUMBER.split(key)
+            get = same.get
+            parts[1::2] = [b"#%d" % get(i, i) for i in map(int, parts[1::2])]
+            key = b"".join(parts)
         keys = key.split(b"\0")
-        for k, kk in zip(reversed(ks), reversed(keys)):
-            i = ids[k]
-            j = first.setdefault(kk, i)
-            if j != i:
-                same[i] = j
-    kept = [(i, t) for i, t in zip(ids, texts) if i not in same]
+        lid = [ids[k] for k in ks]
+        last = dict(zip(keys, lid))         # of equal keys, the last record in the file
+        same.update({i: j for i, j in zip(lid, map(last.__getitem__, keys)) if j != i})
     # the records referred to most get the shortest numbers (the first three stay first: a
-    # part file starts with its protocol, context and shape definition)
-    uses: Counter = Counter()
-    for ref, n in Counter(_NUMBER.findall(b"".join(texts))).items():
-        i = int(ref)
-        uses[same.get(i, i)] += n
-    kept = kept[:3] + sorted(kept[3:], key=lambda r: -uses[r[0]])
-    number = {i: b"#%d" % k for k, (i, _) in enumerate(kept, 1)}
+    # part file starts with its protocol, context and shape definition); a reference to a
+    # merged record counts for the one it is merged into
+    top = max(ids) + 1
+    refs = np.array(_NUMBER.findall(b"".join(texts)) or [b""])
+    if refs.dtype.itemsize > 18:      # a '#' and a long number in a quoted text: no record
+        refs = refs[np.char.str_len(refs) <= 18]
+    refs = refs[np.char.str_len(refs) > 0].astype(np.int64)
+    target = np.arange(top)
+    if same:
+        target[np.fromiter(same.keys(), np.int64, len(same))] = \
+            np.fromiter(same.values(), np.int64, len(same))
+    uses = np.bincount(target[refs[refs < top]], minlength=top)
+    kept_k = [k for k, i in enumerate(ids) if i not in same]
+    kept_ids = np.array([ids[k] for k in kept_k], np.int64)
+    order = np.concatenate([np.arange(min(3, kept_ids.size)),
+                            3 + np.argsort(-uses[kept_ids[3:]], kind="stable")])
+    kept = [texts[kept_k[o]] for o in order.tolist()]
+    number = {i: b"#%d" % k for k, i in enumerate(kept_ids[order].tolist(), 1)}
     for i, j in same.items():
         number[i] = number[j]
     if len(number) != len(ids):
         raise LayoutError("two records with one number")
-    kept = [t for _, t in kept]
 
     def renumbered(m) -> bytes:
         return m.group(0) if m.group(1) is None else number[int(m.group(1))]
@@ -105,7 +110,7 @@ def compact_step(text: bytes) -> bytes:
     # every reference renumbered in one pass; a record with quoted text other than empty
     # labels (where a '#' may be text) is renumbered on its own first, its '#' then hidden
     for k, t in enumerate(kept):
-        if b"'" in t.replace(b"''", b""):
+        if b"'" in t and t.count(b"'") != 2 * t.count(b"''"):
             kept[k] = _REF.sub(renumbered, t).replace(b"#", b"\1")
     try:
         out = _NUMBER.sub(lambda m: number[int(m.group(1))], b"\0".join(kept))
