@@ -142,3 +142,28 @@ def test_a_file_in_another_layout_falls_back_to_the_translator(assemblies, tmp_p
                                               b"#1 = X();\nENDSEC;\nEND-ISO-10303-21;\n")
     write_assembly_step(parts, tmp_path)
     assert [t[1] for t in _tree(tmp_path / "assembly.step")] == [t[1] for t in _tree(translator)]
+
+
+def test_entity_starts_read_on_the_bytes_are_the_line_by_line_ones():
+    """Where each entity begins, read on the bytes at once, is where the entity pattern finds
+    them, for numbers 1..N of every width; and a file whose entities are not numbered 1..N in
+    order, or written as '#N = ...', or with a line that starts with '#' and is not an entity,
+    is left to the line-by-line reading (None), which judges it as before."""
+    import numpy as np
+
+    from gearcad.solids.step_assembly import _ENTITY, _starts
+
+    rng = np.random.default_rng(4)
+    for n in (1, 3, 9, 10, 11, 99, 100, 101, 1234):
+        recs = [b"#%d=REC('',#%d,\n  (%d.));\n" % (i, max(1, i - 1), rng.integers(99))
+                for i in range(1, n + 1)]
+        body = b"".join(recs)
+        assert _starts(body) == [m.start() for m in _ENTITY.finditer(body)]
+        if n > 2:
+            k = int(rng.integers(1, n - 1))
+            bad = [body.replace(recs[k], b""),                        # a gap
+                   body.replace(b"#%d=" % (k + 1), b"#%d=" % (k + 2), 1),   # a number twice
+                   body.replace(b"#%d=" % (k + 1), b"#%d = " % (k + 1), 1),  # blanks
+                   body.replace(recs[k], recs[k] + b"#note\n")]          # not an entity
+            for b in bad:
+                assert _starts(b) is None

@@ -196,7 +196,8 @@ def _random_step(rng) -> bytes:
     def pick(ids):
         return ids[rng.integers(len(ids))]
 
-    pts = [add(f"CARTESIAN_POINT('',({num()},{num()},{num()}))") for _ in range(rng.integers(5, 25))]
+    pts = [add(f"CARTESIAN_POINT('',({num()},{num()},{num()}))")
+           for _ in range(rng.integers(5, 25))]
     dirs = [add(f"DIRECTION('',({num()},{num()},\n{num()}))") for _ in range(rng.integers(3, 12))]
     vecs = [add(f"VECTOR('',#{pick(dirs)},{num()})") for _ in range(rng.integers(1, 6))]
     axes = [add(f"AXIS2_PLACEMENT_3D('',#{pick(pts)},#{pick(dirs)},#{pick(dirs)})")

@@ -22,6 +22,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
+
 from gearcad.files.outputs import atomic_path
 
 
@@ -41,41 +43,81 @@ def _data(text: bytes) -> tuple[bytes, bytes]:
     return head, body
 
 
-def _entity(body: bytes, n: int) -> bytes:
+def _entity(body: bytes, n: int, starts=None) -> bytes:
+    """The text of entity ``#n``; ``starts``: where each entity begins (:func:`_starts`)."""
+    if starts is not None and 1 <= n <= len(starts):
+        end = starts[n] if n < len(starts) else len(body)
+        m = re.compile(rb"#%d\s*=\s*(.*?);\r?\n\Z" % n, re.S).match(body, starts[n - 1], end)
+        if m is not None:
+            return m.group(1)
     m = re.search(rb"(?m)^#%d\s*=\s*(.*?);\r?\n(?=#|\Z)" % n, body, re.S)
     if m is None:
         raise LayoutError(f"entity #{n} not found")
     return m.group(1)
 
 
+#: powers of ten, for the digit count of an entity number
+_TENS = 10 ** np.arange(1, 19, dtype=np.int64)
+
+
+def _starts(body: bytes) -> list[int] | None:
+    """Where each entity begins (its ``#`` at the start of a line), when they are numbered
+    ``1..N`` in order and each number is followed by ``=``, checked on the bytes at once;
+    None otherwise (then the entities are read one by one)."""
+    a = np.frombuffer(body, np.uint8)
+    h = np.flatnonzero(a == ord("#"))
+    h = h[(h == 0) | (a[np.maximum(h - 1, 0)] == ord("\n"))]
+    if h.size == 0:
+        return None
+    num = np.arange(1, h.size + 1, dtype=np.int64)
+    width = np.searchsorted(_TENS, num, side="right") + 1
+    if int(h[-1] + width[-1] + 1) >= a.size:
+        return None
+    for j in range(int(width.max())):
+        sel = width > j
+        digit = num[sel] // _TENS[0] ** (width[sel] - 1 - j) % 10 + ord("0")
+        if not np.array_equal(a[h[sel] + 1 + j], digit):
+            return None
+    if not np.all(a[h + 1 + width] == ord("=")):
+        return None
+    return h.tolist()
+
+
 def _part(text: bytes) -> dict:
     """The entities of one part file and the numbers the assembly links refer to."""
     _, body = _data(text)
-    starts = list(_ENTITY.finditer(body))
-    ids = [int(m.group(1)) for m in starts]
-    if ids != list(range(1, len(ids) + 1)):
+    starts = _starts(body)
+    if starts is None:
+        found = list(_ENTITY.finditer(body))
+        ids = [int(m.group(1)) for m in found]
+        if ids != list(range(1, len(ids) + 1)):
+            raise LayoutError("entities not numbered 1..N")
+        starts = [m.start() for m in found]
+    if len(starts) < 3:
         raise LayoutError("entities not numbered 1..N")
-    if not _entity(body, 1).startswith(b"APPLICATION_PROTOCOL_DEFINITION(") \
-            or not _entity(body, 2).startswith(b"APPLICATION_CONTEXT("):
+    if not _entity(body, 1, starts).startswith(b"APPLICATION_PROTOCOL_DEFINITION(") \
+            or not _entity(body, 2, starts).startswith(b"APPLICATION_CONTEXT("):
         raise LayoutError("#1, #2 are not the application protocol and context")
-    m = re.fullmatch(rb"SHAPE_DEFINITION_REPRESENTATION\(#(\d+),#(\d+)\)", _entity(body, 3))
+    m = re.fullmatch(rb"SHAPE_DEFINITION_REPRESENTATION\(#(\d+),#(\d+)\)",
+                     _entity(body, 3, starts))
     if m is None:
         raise LayoutError("#3 is not the part's shape definition")
     pds, rep = int(m.group(1)), int(m.group(2))
-    m = re.fullmatch(rb"PRODUCT_DEFINITION_SHAPE\('',\s*'',\s*#(\d+)\)", _entity(body, pds))
+    m = re.fullmatch(rb"PRODUCT_DEFINITION_SHAPE\('',\s*'',\s*#(\d+)\)",
+                     _entity(body, pds, starts))
     if m is None:
         raise LayoutError("the part's product definition shape is not in the usual form")
     pd = int(m.group(1))
     m = re.match(rb"(?:ADVANCED_BREP_)?SHAPE_REPRESENTATION\('',\s*\(#(\d+)",
-                 _entity(body, rep))
+                 _entity(body, rep, starts))
     if m is None:
         raise LayoutError("the part's shape representation is not in the usual form")
     origin = int(m.group(1))
-    if not _entity(body, origin).startswith(b"AXIS2_PLACEMENT_3D("):
+    if not _entity(body, origin, starts).startswith(b"AXIS2_PLACEMENT_3D("):
         raise LayoutError("the part's representation does not start with its placement")
     m = re.search(rb"(?m)^#\d+\s*=\s*PRODUCT\('((?:[^']|'')*)'", body)
     name = m.group(1) if m else b""
-    return {"body": body[starts[2].start():], "count": len(ids), "pd": pd,
+    return {"body": body[starts[2]:], "count": len(starts), "pd": pd,
             "rep": rep, "origin": origin, "name": name}
 
 
