@@ -195,3 +195,59 @@ def test_skip_load_leaves_the_loaded_section_out(reference_path, tmp_path):
     rep = json.loads((tmp_path / "hd20-i80-published" / "check" / "report.json").read_text())
     assert "loaded" not in rep and "tooth_data" in rep
     assert not (tmp_path / "hd20-i80-published" / "check" / "loaded.png").exists()
+
+
+def _bisect_root(T, gr, kr, gl, kl, r):
+    """The load-sharing root by bisection on the residual written out term by term."""
+    def res(u):
+        return r * (np.sum(kr * np.maximum(u - gr, 0.0))
+                    - np.sum(kl * np.maximum(-u - gl, 0.0))) - T
+    lo, hi = -1.0, 1.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if res(mid) < 0 else (lo, mid)
+    return 0.5 * (lo + hi), res
+
+
+def test_load_sharing_root_is_the_bisection_root_over_seeded_meshes():
+    """The exact piecewise-linear solve against bisection on the residual over seeded gap
+    and stiffness sets (closed and open gaps, gaps that never close, both torque signs, roots
+    at a corner); without load, the unloaded position where the dead band is flat."""
+    rng = np.random.default_rng(8)
+    r = 25.0
+    checked = unloaded = 0
+    for _ in range(600):
+        n = int(rng.integers(1, 30))
+        gr, gl = rng.uniform(-2e-3, 5e-3, n), rng.uniform(-2e-3, 5e-3, n)
+        gr[rng.random(n) < 0.3] = np.inf
+        gl[rng.random(n) < 0.3] = np.inf
+        if not (np.isfinite(gr).any() and np.isfinite(gl).any()):
+            continue
+        kr, kl = rng.uniform(1e3, 5e4, n), rng.uniform(1e3, 5e4, n)
+        u0 = L.dead_band_centre(gr, kr, gl, kl, r)
+        for T in (float(rng.uniform(-5e4, 5e4)), 0.0):
+            if rng.random() < 0.2 and np.isfinite(gr).any():     # a root on a corner
+                g = gr[np.isfinite(gr)][0]
+                T = r * (np.sum(kr * np.maximum(g - gr, 0)) - np.sum(kl * np.maximum(-g - gl, 0)))
+            u, fr, fl = L.solve_mesh(T, gr, kr, gl, kl, r, u0)
+            ref, res = _bisect_root(T, gr, kr, gl, kl, r)
+            assert abs(res(u)) <= 1e-9 * max(abs(T), 1.0)
+            assert r * (fr.sum() - fl.sum()) == pytest.approx(T, abs=1e-9 * max(abs(T), 1.0))
+            if T != 0.0:
+                assert u == pytest.approx(ref, abs=1e-13)
+                checked += 1
+            elif min(gr) > -min(gl):           # an open dead band: the unloaded position
+                assert u == u0
+                unloaded += 1
+    assert checked > 300 and unloaded > 30
+
+
+def test_load_sharing_without_a_flank_to_carry_is_refused():
+    from gearcad.core.errors import SolveError
+
+    inf = np.array([np.inf, np.inf])
+    k = np.array([1e4, 1e4])
+    with pytest.raises(SolveError, match="no tooth flank carries"):
+        L.solve_mesh(100.0, inf, k, np.array([1e-3, 2e-3]), k, 25.0)
+    with pytest.raises(SolveError, match="every gap open"):
+        L.solve_mesh(100.0, inf, k, inf, k, 25.0)

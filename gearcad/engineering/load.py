@@ -24,9 +24,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
 
-from gearcad.core.errors import DesignError
+from gearcad.core.errors import DesignError, SolveError
 from gearcad.core.kinematics import make_kinematics
 from gearcad.core.schema import (LOAD_SECTION, MATERIAL_SECTION, MOMENTARY_PER_RATED,
                                  RATED_TORQUE_D1_MM, RATED_TORQUE_SIZE20_NM, T1_PER_RATED,
@@ -327,22 +326,49 @@ def solve_mesh(torque: float, gap_r, k_r, gap_l, k_l, r_p1: float, u0: float = 0
     """Pitch-circle displacement ``u`` (mm) of the FS teeth at which the mesh carries
     ``torque`` (N mm): ``r_p1 [sum k_r (u - g_r)+ - sum k_l (-u - g_l)+] = torque``, with
     ``k`` the tooth stiffnesses at the pitch circle (N/mm) and ``g`` the gaps (mm, inf: never).
-    Returns ``u`` and the pitch-circle tooth forces of both flanks."""
+    Returns ``u`` and the pitch-circle tooth forces of both flanks.
+
+    The left side is piecewise linear and nondecreasing in ``u``, with a corner where a gap
+    closes: its values at the corners (prefix sums over the gaps in order) bracket the root
+    between two corners, where it is linear, and the root is solved there exactly. Without
+    load, where no flank touches over a band of ``u`` (the dead band), the root is ``u0`` (the
+    unloaded position) held within that band."""
     gr = np.where(np.isfinite(gap_r), gap_r, np.inf)
     gl = np.where(np.isfinite(gap_l), gap_l, np.inf)
-
-    def excess(u):
-        return r_p1 * (np.sum(k_r * np.maximum(u - gr, 0.0))
-                       - np.sum(k_l * np.maximum(-u - gl, 0.0))) - torque
-
-    lo = -np.min(gl) if np.isfinite(np.min(gl)) else -1.0
-    hi = np.min(gr) if np.isfinite(np.min(gr)) else 1.0
-    lo, hi = min(lo, hi, u0) - 1e-9, max(lo, hi, u0) + 1e-9
-    while excess(hi) < 0:
-        hi += 2 * (hi - lo) + 1e-6
-    while excess(lo) > 0:
-        lo -= 2 * (hi - lo) + 1e-6
-    u = brentq(excess, lo, hi, xtol=1e-14, rtol=1e-14, maxiter=200)
+    t = torque / r_p1
+    on_r, on_l = np.isfinite(gr), np.isfinite(gl)
+    # right flanks carry for u > g_r, left flanks for u < -g_l; both in increasing order
+    br, kr = gr[on_r], np.broadcast_to(np.asarray(k_r, float), gr.shape)[on_r]
+    bl, kl = -gl[on_l], np.broadcast_to(np.asarray(k_l, float), gl.shape)[on_l]
+    o = np.argsort(br, kind="stable")
+    br, kr = br[o], kr[o]
+    o = np.argsort(bl, kind="stable")
+    bl, kl = bl[o], kl[o]
+    Kr = np.concatenate([[0.0], np.cumsum(kr)])             # over the first i right gaps
+    Sr = np.concatenate([[0.0], np.cumsum(kr * br)])
+    Kl = np.concatenate([[0.0], np.cumsum(kl[::-1])])        # over the last j left gaps
+    Sl = np.concatenate([[0.0], np.cumsum((kl * bl)[::-1])])
+    corners = np.unique(np.concatenate([br, bl]))
+    if corners.size == 0:
+        raise SolveError("solve_mesh: no tooth flank can carry the torque (every gap open)")
+    i = np.searchsorted(br, corners, side="left")               # right gaps below u
+    j = bl.size - np.searchsorted(bl, corners, side="right")    # left gaps above u
+    f = (corners * Kr[i] - Sr[i]) - (Sl[j] - corners * Kl[j]) - t
+    k = int(np.searchsorted(f, 0.0, side="left"))               # first corner with f >= 0
+    if k < corners.size and f[k] == 0.0:
+        last = int(np.searchsorted(f, 0.0, side="right")) - 1
+        u = float(np.clip(u0, corners[k], corners[last]))
+    else:
+        # between corners k-1 and k (or beyond the first or last) the sum is linear
+        below = corners[k - 1] if k > 0 else -np.inf
+        above = corners[k] if k < corners.size else np.inf
+        slope = Kr[np.searchsorted(br, below, side="right")] \
+            + Kl[bl.size - np.searchsorted(bl, above, side="left")]
+        if not slope > 0:
+            raise SolveError(f"solve_mesh: no tooth flank carries a torque of {torque:.6g} N mm "
+                             f"in its direction")
+        x, fx = (corners[k - 1], f[k - 1]) if k > 0 else (corners[0], f[0])
+        u = float(x - fx / slope)
     return u, k_r * np.maximum(u - gr, 0.0), k_l * np.maximum(-u - gl, 0.0)
 
 
