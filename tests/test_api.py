@@ -126,19 +126,25 @@ def test_cli_help_lists_every_command_and_every_option_has_help():
 def test_the_executable_ends_with_the_commands_status_after_output_threads_and_exit_handlers(
         tmp_path):
     """``gearcad.cli.console`` ends the process without the interpreter's teardown: the exit
-    status is the command's, text still in the buffers reaches the pipe, a thread that is not
-    a daemon finishes its work and the exit handlers run (a pool or a child process closed in
-    one would otherwise be left behind)."""
+    status is the command's, text still in the buffers reaches the pipe, a thread pool left
+    open is stopped (its workers would wait for work forever), a thread that is not a daemon
+    finishes its work and the exit handlers run (a pool or a child process closed in one would
+    otherwise be left behind)."""
     marks = tmp_path / "marks"
     script = f"""
 import atexit, sys, threading, time
+from concurrent.futures import ThreadPoolExecutor
 import gearcad.cli as cli
+
+POOLS = []
 
 def work():
     time.sleep(0.3)
     open({str(marks)!r}, "a").write("thread ")
 
 def command():
+    POOLS.append(ThreadPoolExecutor(2))       # a pool left open: its workers wait for work
+    POOLS[0].submit(time.sleep, 0.01).result()
     threading.Thread(target=work).start()
     atexit.register(lambda: open({str(marks)!r}, "a").write("atexit"))
     sys.stdout.write("no newline at the end")

@@ -245,9 +245,9 @@ def main(argv: list[str] | None = None) -> int:
 
 def console() -> None:
     """The ``gearcad`` executable: :func:`main`, then the process ends at once with its exit
-    status. Output is flushed, threads that are not daemons are joined and the exit handlers
-    run (``atexit``: child processes, pools and temporary folders are closed as in a normal
-    exit); what is skipped is the interpreter's own teardown, freeing every module and object
+    status. As in a normal exit, thread pools are stopped and threads that are not daemons
+    joined, the exit handlers run (``atexit``: child processes, pools and temporary folders are
+    closed) and output is flushed; what is skipped is the interpreter's own teardown, freeing every module and object
     one by one, which with numpy, scipy and matplotlib loaded takes longer than some commands'
     work. Called in a process of its own only: it never returns."""
     import atexit
@@ -255,9 +255,15 @@ def console() -> None:
 
     code = main()
     try:
-        for t in threading.enumerate():
-            if t is not threading.current_thread() and not t.daemon:
-                t.join()
+        shutdown = getattr(threading, "_shutdown", None)
+        if shutdown is not None and threading.current_thread() is threading.main_thread():
+            # what the interpreter does first at exit: thread pools are told to stop (their
+            # workers wait for work otherwise), then every thread that is not a daemon joined
+            shutdown()
+        else:
+            for t in threading.enumerate():
+                if t is not threading.current_thread() and not t.daemon:
+                    t.join()
         atexit._run_exitfuncs()
         for stream in (sys.stdout, sys.stderr):
             try:
