@@ -149,7 +149,15 @@ class SectionSweep:
         new = np.ones(s.size, bool)
         new[1:] = np.diff(s) > SAME_POSE
         self.phi = s[new]
-        self._classes = (cls, theta)
+        # each tooth's right side at its position and left side at the mirror position, as
+        # poses of the set (a position within SAME_POSE of a pose is that pose: the last at
+        # or below it), per tooth and WG angle; and the positions themselves
+        teeth = np.arange(design.z1)
+        self._tooth_phi = eng.reduce(tooth_phi(design, teeth, theta))
+        pose_of = [np.searchsorted(self.phi, p, side="right") - 1
+                   for p in (red, eng.reduce(-red))]
+        inv = np.searchsorted(cls, teeth % tooth_period(design))
+        self._sides = [p.reshape(cls.size, theta.size)[inv] for p in pose_of]
         self.poses = p0 = eng.poses(self.phi, POSE_SETTLED)
         self.mid = eng.poses(p0.phi + math.pi / design.z1, POSE_SETTLED)   # the rim's mid points
         self.frame = eng.pose_frame(p0)
@@ -179,29 +187,16 @@ class SectionSweep:
     def min_clearance(self, profile) -> float:
         return float(self.right(profile).min())
 
-    def index(self, phi) -> np.ndarray:
-        """The pose (index into :attr:`phi`) of each position ``phi`` of the sweep: the last
-        one at or below it (a position within ``SAME_POSE`` of a pose is that pose)."""
-        return np.searchsorted(self.phi, np.asarray(phi, dtype=float), side="right") - 1
-
     def section(self, profile) -> dict:
         """What :func:`section_clearance` says of ``profile`` on this section, from the poses:
         the minimum clearance, the position and flank where it is, the interfering pairs. Each
         tooth's right side at ``phi`` and left side (the right side at ``-phi``) read their
         poses; the same numbers to rounding (``SAME_POSE``)."""
         c = self.right(profile)
-        d, eng = self.design, self.engine
-        cls, theta = self._classes
-        teeth = np.arange(d.z1)
-        phi = eng.reduce(tooth_phi(d, teeth, theta))
-        red = eng.reduce(tooth_phi(d, cls, theta))
-        right = c[self.index(red)]
-        left = c[self.index(eng.reduce(-red))]
-        inv = np.searchsorted(cls, teeth % tooth_period(d))
-        right, left = right[inv], left[inv]
+        right, left = (c[i] for i in self._sides)
         both = np.minimum(right, left)
         k = np.unravel_index(int(np.argmin(both)), both.shape)
-        return {"min_clearance": float(both.min()), "worst_phi": float(phi[k]),
+        return {"min_clearance": float(both.min()), "worst_phi": float(self._tooth_phi[k]),
                 "worst_flank": "right" if right[k] <= left[k] else "left",
                 "interfering_pairs": int((both < 0).sum())}
 

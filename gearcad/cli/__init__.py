@@ -247,9 +247,9 @@ def console() -> None:
     """The ``gearcad`` executable: :func:`main`, then the process ends at once with its exit
     status. As in a normal exit, thread pools are stopped and threads that are not daemons
     joined, the exit handlers run (``atexit``: child processes, pools and temporary folders are
-    closed) and output is flushed; what is skipped is the interpreter's own teardown, freeing every module and object
-    one by one, which with numpy, scipy and matplotlib loaded takes longer than some commands'
-    work. Called in a process of its own only: it never returns."""
+    closed) and output is flushed; what is skipped is the interpreter's own teardown, freeing
+    every module and object one by one, which with numpy, scipy and matplotlib loaded takes
+    longer than some commands' work. Called in a process of its own only: it never returns."""
     import atexit
     import os
 

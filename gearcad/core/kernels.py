@@ -773,9 +773,10 @@ def _parts_clearance(placed, axis, cs, cs_sign, g_cs, g_r, g_l, K, lo, hi, right
 @_jit
 def _candidate_points(ends, arc_c, arc_r, arc_sd, arc_ed, arc_sg, cen, nor, line_a, line_d,
                       line_l2, cos, sin, ox, oy, idx, x2, y2):
-    """The loop of :meth:`gearcad.checks.clearance.ClearanceEngine._candidates` and the S1 -> S2 transform of
-    :meth:`gearcad.checks.clearance.ClearanceEngine.side_clearance`, one pose at a time, with the same arithmetic in
-    the same order (the same points to the bit): every end point, the points of each FS arc
+    """The loop of :meth:`gearcad.checks.clearance.ClearanceEngine._candidates` and the
+    S1 -> S2 transform of :meth:`~gearcad.checks.clearance.ClearanceEngine.side_clearance`,
+    one pose at a time, with the same arithmetic in the same order (the same points to the
+    bit): every end point, the points of each FS arc
     on the directions to the CS circle centres and along the CS line normals (both senses,
     where abreast of the arc), the feet of the perpendiculars from the centres on the FS
     lines. Writes pose index and S2 point of each candidate; returns their number."""
@@ -824,8 +825,9 @@ def _candidate_points(ends, arc_c, arc_r, arc_sd, arc_ed, arc_sg, cen, nor, line
 @_jit
 def _corner_distances(q, xm, line_a, line_b, arc_c, arc_r, arc_sd, arc_ed, arc_sg, where,
                       dist):
-    """The unsigned distances of :meth:`gearcad.checks.clearance.ClearanceEngine._corner_clearance`, one corner and
-    pose at a time, with the arithmetic of :func:`gearcad.core.geometry2d.segment_distance`
+    """The unsigned distances of
+    :meth:`gearcad.checks.clearance.ClearanceEngine._corner_clearance`, one corner and pose
+    at a time, with the arithmetic of :func:`gearcad.core.geometry2d.segment_distance`
     and :func:`~gearcad.core.geometry2d.arc_distance` in the same order: for the corners
     ``q`` (V, M, 2) within the span ``0 <= x1 <= xm`` of their pose, the distance to the FS
     side's lines and arcs. Writes the flat index ``v M + m`` and the distance of each; returns

@@ -43,17 +43,15 @@ def _data(text: bytes) -> tuple[bytes, bytes]:
     return head, body
 
 
-def _entity(body: bytes, n: int, starts=None) -> bytes:
-    """The text of entity ``#n``; ``starts``: where each entity begins (:func:`_starts`)."""
-    if starts is not None and 1 <= n <= len(starts):
+def _entity(body: bytes, n: int, starts: list[int]) -> bytes:
+    """The text of entity ``#n``, from where it begins to where the next one does
+    (``starts``: :func:`_part`)."""
+    if 1 <= n <= len(starts):
         end = starts[n] if n < len(starts) else len(body)
         m = re.compile(rb"#%d\s*=\s*(.*?);\r?\n\Z" % n, re.S).match(body, starts[n - 1], end)
         if m is not None:
             return m.group(1)
-    m = re.search(rb"(?m)^#%d\s*=\s*(.*?);\r?\n(?=#|\Z)" % n, body, re.S)
-    if m is None:
-        raise LayoutError(f"entity #{n} not found")
-    return m.group(1)
+    raise LayoutError(f"entity #{n} not found")
 
 
 #: powers of ten, for the digit count of an entity number
@@ -75,7 +73,7 @@ def _starts(body: bytes) -> list[int] | None:
         return None
     for j in range(int(width.max())):
         sel = width > j
-        digit = num[sel] // _TENS[0] ** (width[sel] - 1 - j) % 10 + ord("0")
+        digit = num[sel] // 10 ** (width[sel] - 1 - j) % 10 + ord("0")
         if not np.array_equal(a[h[sel] + 1 + j], digit):
             return None
     if not np.all(a[h + 1 + width] == ord("=")):
