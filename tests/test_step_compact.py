@@ -187,11 +187,10 @@ def _random_step(rng) -> bytes:
 
     recs: list[bytes] = [b"APPLICATION_PROTOCOL_DEFINITION('x',#2)", b"APPLICATION_CONTEXT('c')",
                          b"SHAPE_DEFINITION_REPRESENTATION(#4,#5)"]
-    n0 = 3
-
     def add(t: str) -> int:
+        """Append a record; its number (records are numbered from 1 in list order)."""
         recs.append(t.encode())
-        return n0 + len(recs) - 3
+        return len(recs)
 
     def pick(ids):
         return ids[rng.integers(len(ids))]
